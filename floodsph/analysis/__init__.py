@@ -1,0 +1,1 @@
+"""Analysis: free-surface profiles, error measures (RMSE, MPE) and analytical references."""

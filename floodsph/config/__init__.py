@@ -1,0 +1,1 @@
+"""Case-file schema and loading: strict TOML validation with command-line overrides."""

@@ -1,0 +1,1 @@
+"""Time integration: the symplectic predictor-corrector and the variable time step."""

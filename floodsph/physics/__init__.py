@@ -1,0 +1,1 @@
+"""Physics: kernel, equation of state, pair terms (continuity, momentum, viscosity, diffusion), walls."""

@@ -1,0 +1,70 @@
+"""PhysicsConstants: the resolved numerical and physical constants of one run (SI units)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+DENSITY_DIFFUSION_MODES = ("none", "molteni", "fourtakas")
+
+
+@dataclass(frozen=True)
+class PhysicsConstants:
+    """Everything the force and integration kernels need, resolved once before the run.
+
+    dim: spatial dimension; dx: particle spacing Δl [m]; h: smoothing length [m]
+    (h = coef_h·√dim·Δl, METHOD.md); rho0 [kg/m³]; gamma: Tait exponent; c0: numerical sound speed
+    [m/s]; alpha: Monaghan artificial-viscosity coefficient; gravity [m/s²] (vector, last axis up);
+    density_diffusion: "none" | "molteni" | "fourtakas"; delta: δ-SPH coefficient; cfl: Courant
+    number of the variable time step.
+    """
+
+    dim: int
+    dx: float
+    h: float
+    rho0: float
+    gamma: float
+    c0: float
+    alpha: float
+    gravity: tuple[float, ...]
+    density_diffusion: str = "none"
+    delta: float = 0.1
+    cfl: float = 0.2
+
+    def __post_init__(self) -> None:
+        if self.density_diffusion not in DENSITY_DIFFUSION_MODES:
+            raise ValueError(
+                f"density_diffusion must be one of {DENSITY_DIFFUSION_MODES}, got {self.density_diffusion!r}"
+            )
+        if len(self.gravity) != self.dim:
+            raise ValueError(f"gravity has {len(self.gravity)} components, expected {self.dim}")
+
+    @property
+    def B(self) -> float:
+        """Tait stiffness B = c0² ρ0 / γ [Pa] (study eq. 12)."""
+        return self.c0 * self.c0 * self.rho0 / self.gamma
+
+    @property
+    def eta2(self) -> float:
+        """Regularisation η² = 0.01 h² [m²] of the viscosity and diffusion denominators."""
+        return 0.01 * self.h * self.h
+
+    @property
+    def g(self) -> float:
+        """Magnitude of gravity [m/s²]."""
+        return math.sqrt(sum(c * c for c in self.gravity))
+
+    @property
+    def particle_volume(self) -> float:
+        """Initial particle volume Δl^dim [m^dim]."""
+        return self.dx**self.dim
+
+
+def smoothing_length(dx: float, dim: int, coef_h: float) -> float:
+    """h = coef_h · √dim · Δl [m]; coef_h = 1 gives the study's h = √2 Δl in 2D."""
+    return coef_h * math.sqrt(dim) * dx
+
+
+def sound_speed(coef_sound: float, g: float, depth_max: float, speed_max: float = 0.0) -> float:
+    """c0 = coef_sound · max(√(g H_max), U_max) [m/s] (METHOD.md, keeps Mach ≲ 0.1)."""
+    return coef_sound * max(math.sqrt(g * depth_max), speed_max)
