@@ -1,0 +1,110 @@
+"""Run health: NaN / density-bound / out-of-domain detection with a readable diagnosis, and mass balance."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit, prange
+
+from .particles import KIND_FLUID, KIND_NAMES
+
+PROBLEM_NONE = 0
+PROBLEM_NAN = 1
+PROBLEM_DENSITY_LOW = 2
+PROBLEM_DENSITY_HIGH = 3
+PROBLEM_OUTSIDE = 4
+
+PROBLEM_TEXT = {
+    PROBLEM_NAN: "non-finite position, velocity or density",
+    PROBLEM_DENSITY_LOW: "density below {lo:g} kg/m³",
+    PROBLEM_DENSITY_HIGH: "density above {hi:g} kg/m³",
+    PROBLEM_OUTSIDE: "position outside the domain",
+}
+
+
+@njit(parallel=True, cache=True)
+def classify_particles(pos, vel, rho, kind, n, lo, hi, rho_lo, rho_hi, problem):
+    """problem[a] = the first failing check of particle a (0 if healthy); returns the count failing.
+
+    NaN is checked for every kind; density bounds [rho_lo, rho_hi] for fluid only; the domain box
+    [lo, hi] for every kind.
+    """
+    dim = pos.shape[1]
+    bad = 0
+    for a in prange(n):
+        code = PROBLEM_NONE
+        ok = math.isfinite(rho[a])
+        for k in range(dim):
+            ok = ok and math.isfinite(pos[a, k]) and math.isfinite(vel[a, k])
+        if not ok:
+            code = PROBLEM_NAN
+        elif kind[a] == KIND_FLUID and rho[a] < rho_lo:
+            code = PROBLEM_DENSITY_LOW
+        elif kind[a] == KIND_FLUID and rho[a] > rho_hi:
+            code = PROBLEM_DENSITY_HIGH
+        else:
+            for k in range(dim):
+                if pos[a, k] < lo[k] or pos[a, k] > hi[k]:
+                    code = PROBLEM_OUTSIDE
+        problem[a] = code
+        if code != PROBLEM_NONE:
+            bad += 1
+    return bad
+
+
+@dataclass
+class Instability:
+    """What went wrong, where and when; ``str()`` is the message shown to the user."""
+
+    time: float
+    step: int
+    count: int
+    problem: str
+    examples: list[dict]
+
+    def __str__(self) -> str:
+        lines = [f"run became unstable at t = {self.time:.6g} s (step {self.step}): "
+                 f"{self.count} particle(s) with {self.problem}"]
+        for e in self.examples:
+            where = ", ".join(f"{c:.4g}" for c in e["position_m"])
+            speed = e["speed_ms"]
+            lines.append(f"  {e['kind']} particle id {e['id']} at ({where}) m: density {e['density_kgm3']:.6g} kg/m³, "
+                         f"speed {speed:.4g} m/s")
+        return "\n".join(lines)
+
+
+class HealthCheck:
+    """Checks the state after each step; bounds are [0.5 ρ0, 1.5 ρ0] for fluid density."""
+
+    def __init__(self, domain_min, domain_max, rho0: float, capacity: int):
+        self.lo = np.asarray(domain_min, dtype=float)
+        self.hi = np.asarray(domain_max, dtype=float)
+        self.rho_lo = 0.5 * rho0
+        self.rho_hi = 1.5 * rho0
+        self._problem = np.zeros(capacity, dtype=np.int8)
+
+    def check(self, particles, time: float, step: int, max_examples: int = 5) -> Instability | None:
+        """None if healthy, else an :class:`Instability` describing the worst offence."""
+        if self._problem.size < particles.capacity:
+            self._problem = np.zeros(particles.capacity, dtype=np.int8)
+        n = particles.n
+        bad = classify_particles(particles.pos, particles.vel, particles.rho, particles.kind, n,
+                                 self.lo, self.hi, self.rho_lo, self.rho_hi, self._problem)
+        if bad == 0:
+            return None
+        codes = self._problem[:n]
+        code = int(codes[codes > 0].min())
+        idx = np.flatnonzero(codes == code)
+        examples = []
+        for a in idx[:max_examples]:
+            examples.append({
+                "id": int(particles.ident[a]),
+                "kind": KIND_NAMES.get(int(particles.kind[a]), "?"),
+                "position_m": [float(v) for v in particles.pos[a]],
+                "density_kgm3": float(particles.rho[a]),
+                "speed_ms": float(np.linalg.norm(particles.vel[a])),
+            })
+        text = PROBLEM_TEXT[code].format(lo=self.rho_lo, hi=self.rho_hi)
+        return Instability(time=time, step=step, count=int(idx.size), problem=text, examples=examples)

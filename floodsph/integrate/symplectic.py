@@ -1,0 +1,112 @@
+"""Symplectic predictor–corrector (study eqs. 13–15): the only code that advances the state."""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+from ..particles import KIND_BUFFER, KIND_FLUID, KIND_WALL
+from .timestep import variable_time_step
+
+
+@njit(parallel=True, fastmath=True, cache=True)
+def predictor(pos, vel, rho, acc, drho, kind, n, dt, rho0, pos_h, vel_h, rho_h):
+    """Half step, eq. (13): r½ = r + ½Δt v, v½ = v + ½Δt a, ρ½ = ρ + ½Δt ρ̇.
+
+    Walls stay fixed with ρ floored at ρ0; buffer particles move with their assigned velocity.
+    """
+    dim = pos.shape[1]
+    half = 0.5 * dt
+    for a in prange(n):
+        ka = kind[a]
+        if ka == KIND_FLUID:
+            for k in range(dim):
+                pos_h[a, k] = pos[a, k] + half * vel[a, k]
+                vel_h[a, k] = vel[a, k] + half * acc[a, k]
+            rho_h[a] = rho[a] + half * drho[a]
+        elif ka == KIND_WALL:
+            for k in range(dim):
+                pos_h[a, k] = pos[a, k]
+                vel_h[a, k] = vel[a, k]
+            rho_h[a] = max(rho[a] + half * drho[a], rho0)
+        else:
+            for k in range(dim):
+                pos_h[a, k] = pos[a, k] + half * vel[a, k]
+                vel_h[a, k] = vel[a, k]
+            rho_h[a] = rho[a]
+
+
+@njit(parallel=True, fastmath=True, cache=True)
+def corrector(pos, vel, rho, acc_h, drho_h, rho_h, kind, n, dt, rho0):
+    """Full step, eqs. (14)–(15): v¹ = v + Δt a½, r¹ = r + ½Δt (v + v¹), ρ¹ = ρ (2 − ε)/(2 + ε)
+    with ε = −(ρ̇½/ρ½) Δt. Walls: density only, floored at ρ0; buffers: r¹ = r + Δt v."""
+    dim = pos.shape[1]
+    for a in prange(n):
+        ka = kind[a]
+        if ka == KIND_FLUID or ka == KIND_WALL:
+            eps = -(drho_h[a] / rho_h[a]) * dt
+            rho_new = rho[a] * (2.0 - eps) / (2.0 + eps)
+            if ka == KIND_WALL:
+                rho[a] = max(rho_new, rho0)
+                continue
+            rho[a] = rho_new
+            for k in range(dim):
+                v_new = vel[a, k] + dt * acc_h[a, k]
+                pos[a, k] += 0.5 * dt * (vel[a, k] + v_new)
+                vel[a, k] = v_new
+        elif ka == KIND_BUFFER:
+            for k in range(dim):
+                pos[a, k] += dt * vel[a, k]
+
+
+class StepWork:
+    """Work arrays of one step, sized to the particle capacity and reused every step."""
+
+    def __init__(self, capacity: int, dim: int):
+        self.pos_h = np.zeros((capacity, dim))
+        self.vel_h = np.zeros((capacity, dim))
+        self.rho_h = np.zeros(capacity)
+        self.acc = np.zeros((capacity, dim))
+        self.drho = np.zeros(capacity)
+        self.visc_max = np.zeros(capacity)
+        self.press = np.zeros(capacity)
+        self.sound = np.zeros(capacity)
+        self.prr = np.zeros(capacity)
+
+    @property
+    def capacity(self) -> int:
+        return self.drho.size
+
+
+class SymplecticIntegrator:
+    """Advances a sorted ParticleSet by one variable step: rates at n → Δt → predictor → rates at
+    n+½ → corrector. ``rates`` is a :class:`floodsph.physics.forces.RateEvaluator`."""
+
+    def __init__(self, constants, rates):
+        self.constants = constants
+        self.rates = rates
+        self.work: StepWork | None = None
+
+    def _ensure_work(self, particles) -> StepWork:
+        if self.work is None or self.work.capacity < particles.capacity:
+            self.work = StepWork(particles.capacity, particles.dim)
+        return self.work
+
+    def step(self, particles, cell_list, dt_cap: float) -> float:
+        """One step of at most ``dt_cap`` seconds on particles already sorted by ``cell_list``."""
+        c = self.constants
+        w = self._ensure_work(particles)
+        n = particles.n
+        # rates at time n (eqs. 6–12) and the variable step (eq. 16)
+        self.rates.evaluate(particles.pos, particles.vel, particles.rho, particles, cell_list, w)
+        acc_max, visc_max = self.rates.limits(w, particles)
+        dt = min(variable_time_step(c.h, c.c0, acc_max, visc_max, c.cfl), dt_cap)
+        # predictor, eq. (13)
+        predictor(particles.pos, particles.vel, particles.rho, w.acc, w.drho, particles.kind, n, dt,
+                  c.rho0, w.pos_h, w.vel_h, w.rho_h)
+        # rates at n+½ on the same cell list
+        self.rates.evaluate(w.pos_h, w.vel_h, w.rho_h, particles, cell_list, w)
+        # corrector, eqs. (14)–(15)
+        corrector(particles.pos, particles.vel, particles.rho, w.acc, w.drho, w.rho_h, particles.kind,
+                  n, dt, c.rho0)
+        return dt

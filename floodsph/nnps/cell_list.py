@@ -1,0 +1,134 @@
+"""Cell-linked list: particles binned in cells of size ≥ 2h and reordered by a counting sort.
+
+Cells are numbered row-major with x fastest, ``cell = (i2·n1 + i1)·nx + i0``; in 2D n2 = 1.
+After sorting, the particles of cell c are ``cell_start[c]:cell_start[c+1]``, so the three
+x-adjacent cells of a row form one contiguous range (used by the pair loop).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit, prange
+
+from ..particles import KIND_DEAD
+
+
+@dataclass(frozen=True)
+class CellGrid:
+    """Uniform grid covering the domain: ``origin`` [m], ``cell_size`` [m], ``shape`` (nx, n1, n2)."""
+
+    origin: np.ndarray
+    cell_size: float
+    shape: tuple[int, int, int]
+
+    @classmethod
+    def covering(cls, lo: np.ndarray, hi: np.ndarray, support: float) -> "CellGrid":
+        """Grid over [lo, hi] with cells at least ``support`` (= 2h) wide, one cell of margin."""
+        lo = np.asarray(lo, dtype=float)
+        hi = np.asarray(hi, dtype=float)
+        origin = lo - support
+        counts = [max(1, int(math.ceil((hi[k] - lo[k]) / support)) + 2) for k in range(lo.size)]
+        counts += [1] * (3 - len(counts))
+        return cls(origin=origin, cell_size=float(support), shape=(counts[0], counts[1], counts[2]))
+
+    @property
+    def n_cells(self) -> int:
+        return self.shape[0] * self.shape[1] * self.shape[2]
+
+    def as_tuple(self) -> tuple:
+        """(origin, 1/cell_size, nx, n1, n2) for the Numba kernels."""
+        return (self.origin, 1.0 / self.cell_size, self.shape[0], self.shape[1], self.shape[2])
+
+
+@njit(inline="always", cache=True)
+def _clamp(i: int, n: int) -> int:
+    return 0 if i < 0 else (n - 1 if i >= n else i)
+
+
+@njit(parallel=True, cache=True)
+def assign_cells(pos, kind, n, origin, inv_cell, nx, n1, n2, cell):
+    """Cell number of each live particle; dead slots get n_cells so they sort last."""
+    dim = pos.shape[1]
+    n_cells = nx * n1 * n2
+    for a in prange(n):
+        if kind[a] == KIND_DEAD:
+            cell[a] = n_cells
+            continue
+        i0 = _clamp(int(math.floor((pos[a, 0] - origin[0]) * inv_cell)), nx)
+        i1 = _clamp(int(math.floor((pos[a, 1] - origin[1]) * inv_cell)), n1)
+        i2 = 0
+        if dim == 3:
+            i2 = _clamp(int(math.floor((pos[a, 2] - origin[2]) * inv_cell)), n2)
+        cell[a] = (i2 * n1 + i1) * nx + i0
+
+
+@njit(cache=True)
+def counting_sort(cell, n, n_cells, cell_start, order):
+    """Stable counting sort of ``cell[:n]``: fills ``cell_start`` (n_cells + 2) and ``order``.
+
+    Returns the number of live particles (those not in the dead bin n_cells).
+    """
+    cell_start[:] = 0
+    for a in range(n):
+        cell_start[cell[a] + 1] += 1
+    for c in range(n_cells + 1):
+        cell_start[c + 1] += cell_start[c]
+    # cell_start[c] is now the first slot of cell c; use a running cursor per cell
+    cursor = cell_start[:-1].copy()
+    for a in range(n):
+        c = cell[a]
+        order[cursor[c]] = a
+        cursor[c] += 1
+    return cell_start[n_cells]
+
+
+@njit(parallel=True, cache=True)
+def gather_float(src, dst, order, n):
+    """dst[i] = src[order[i]] for 1-D or 2-D arrays (rows)."""
+    for i in prange(n):
+        dst[i] = src[order[i]]
+
+
+@njit(parallel=True, cache=True)
+def gather_int(src, dst, order, n):
+    """Integer twin of :func:`gather_float` (separate so each dtype compiles once)."""
+    for i in prange(n):
+        dst[i] = src[order[i]]
+
+
+class CellList:
+    """Owns the per-step neighbour structure and the work arrays of the sort (no allocation per step)."""
+
+    def __init__(self, grid: CellGrid, capacity: int):
+        self.grid = grid
+        self.cell_start = np.zeros(grid.n_cells + 2, dtype=np.int64)
+        self._cell = np.zeros(capacity, dtype=np.int64)
+        self._order = np.zeros(capacity, dtype=np.int64)
+
+    def resize(self, capacity: int) -> None:
+        """Grow the work arrays (called outside the hot loop when the particle capacity grows)."""
+        if capacity > self._cell.size:
+            self._cell = np.zeros(capacity, dtype=np.int64)
+            self._order = np.zeros(capacity, dtype=np.int64)
+
+    def sort(self, particles, scratch) -> None:
+        """Bin and reorder ``particles`` by cell, dropping dead slots; ``scratch`` is a same-capacity
+        ParticleSet whose arrays are swapped in (so no array is allocated)."""
+        n = particles.n
+        origin, inv_cell, nx, n1, n2 = self.grid.as_tuple()
+        assign_cells(particles.pos, particles.kind, n, origin, inv_cell, nx, n1, n2, self._cell)
+        n_live = counting_sort(self._cell, n, self.grid.n_cells, self.cell_start, self._order)
+        for name in ("pos", "vel", "rho", "press", "mass"):
+            gather_float(getattr(particles, name), getattr(scratch, name), self._order, n_live)
+        for name in ("kind", "ident", "zone", "tracer"):
+            gather_int(getattr(particles, name), getattr(scratch, name), self._order, n_live)
+        for name in ("pos", "vel", "rho", "press", "mass", "kind", "ident", "zone", "tracer"):
+            a, b = getattr(particles, name), getattr(scratch, name)
+            setattr(particles, name, b)
+            setattr(scratch, name, a)
+        # slots past the live count are dead
+        particles.kind[n_live:n] = KIND_DEAD
+        particles.n = int(n_live)

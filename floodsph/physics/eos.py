@@ -1,0 +1,40 @@
+"""Tait equation of state and sound speed (study eq. 12)."""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+
+@njit(inline="always", cache=True)
+def tait_pressure(rho: float, rho0: float, b_tait: float, gamma: float) -> float:
+    """Tait EOS, eq. (12): P = B[(ρ/ρ0)^γ − 1] [Pa]; γ = 7 takes a multiply-only path."""
+    r = rho / rho0
+    if gamma == 7.0:
+        r3 = r * r * r
+        return b_tait * (r3 * r3 * r - 1.0)
+    return b_tait * (r**gamma - 1.0)
+
+
+@njit(inline="always", cache=True)
+def tait_sound_speed(rho: float, rho0: float, c0: float, gamma: float) -> float:
+    """Local sound speed c = c0 (ρ/ρ0)^((γ−1)/2) [m/s] (c² = dP/dρ of eq. 12)."""
+    r = rho / rho0
+    if gamma == 7.0:
+        return c0 * r * r * r
+    return c0 * r ** (0.5 * (gamma - 1.0))
+
+
+def tait_density(press: np.ndarray, rho0: float, b_tait: float, gamma: float) -> np.ndarray:
+    """Inverse of eq. (12): ρ = ρ0 (1 + P/B)^(1/γ) [kg/m³]."""
+    return rho0 * (1.0 + np.asarray(press) / b_tait) ** (1.0 / gamma)
+
+
+@njit(parallel=True, fastmath=True, cache=True)
+def update_pressure(rho, press, sound, prr, n, rho0, b_tait, c0, gamma):
+    """Per particle: pressure (eq. 12), sound speed and P/ρ² for the momentum equation."""
+    for a in prange(n):
+        p = tait_pressure(rho[a], rho0, b_tait, gamma)
+        press[a] = p
+        sound[a] = tait_sound_speed(rho[a], rho0, c0, gamma)
+        prr[a] = p / (rho[a] * rho[a])

@@ -1,0 +1,38 @@
+"""Density-diffusion variants ψ_ab of the δ-SPH term (METHOD.md); each is a separate compiled rhs.
+
+The rhs receives one of these functions as an argument, so Numba compiles a specialised pair loop
+per variant (the "none" variant's contribution folds away at compile time).
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+
+@njit(inline="always", cache=True)
+def psi_none(rho_a: float, rho_b: float, dz_ab: float, rho0: float, hydro_coef: float, inv_gamma: float) -> float:
+    """No density diffusion (the study's configuration)."""
+    return 0.0
+
+
+@njit(inline="always", cache=True)
+def psi_molteni(rho_a: float, rho_b: float, dz_ab: float, rho0: float, hydro_coef: float, inv_gamma: float) -> float:
+    """Molteni & Colagrossi (2009): ψ_ab = ρ_b − ρ_a [kg/m³]."""
+    return rho_b - rho_a
+
+
+@njit(inline="always", cache=True)
+def psi_fourtakas(rho_a: float, rho_b: float, dz_ab: float, rho0: float, hydro_coef: float, inv_gamma: float) -> float:
+    """Fourtakas et al. (2019): ψ_ab = ρ_b − ρ_a − ρ^H_ab with the hydrostatic part removed,
+    ρ^H_ab = ρ0[(1 + ρ0 g (z_a − z_b)/B)^{1/γ} − 1] [kg/m³].
+
+    ``hydro_coef`` = ρ0 g / B [1/m]; the power is expanded to third order in x = hydro_coef·dz,
+    exact to round-off since |x| ≤ 2h·g/c0² ≪ 10⁻³.
+    """
+    x = hydro_coef * dz_ab
+    k = inv_gamma
+    series = x * (k + x * (0.5 * k * (k - 1.0) + x * (k * (k - 1.0) * (k - 2.0) / 6.0)))
+    return rho_b - rho_a - rho0 * series
+
+
+DENSITY_DIFFUSION_PSI = {"none": psi_none, "molteni": psi_molteni, "fourtakas": psi_fourtakas}

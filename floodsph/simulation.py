@@ -1,0 +1,179 @@
+"""Simulation: the time loop composing cell list → integrator → health check → scheduled output."""
+
+from __future__ import annotations
+
+import time as _time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numba
+import numpy as np
+
+from .diagnostics import HealthCheck, Instability
+from .integrate.symplectic import SymplecticIntegrator
+from .nnps.cell_list import CellGrid, CellList
+from .output.schedule import OutputSchedule
+from .particles import KIND_FLUID, KIND_WALL, ParticleSet
+from .physics.eos import update_pressure
+from .physics.forces import RateEvaluator
+
+#: cells are this much wider than the support 2h, so the half-step evaluation on the cell list
+#: built at step start still finds every pair (a particle moves ≪ 1 % of h per half step).
+CELL_MARGIN = 1.02
+
+
+class SimulationUnstable(RuntimeError):
+    """Raised when the health check fails; carries the :class:`Instability` diagnosis."""
+
+    def __init__(self, instability: Instability):
+        super().__init__(str(instability))
+        self.instability = instability
+
+
+@dataclass
+class RunStats:
+    """Counters of a run (wall times in s)."""
+
+    steps: int = 0
+    particle_steps: int = 0
+    particles_max: int = 0
+    loop_time_s: float = 0.0
+    output_time_s: float = 0.0
+    first_step_s: float = 0.0
+    first_step_particles: int = 0
+    dt_min_s: float = float("inf")
+    dt_max_s: float = 0.0
+    t_reached_s: float = 0.0
+    frames: int = 0
+    status: str = "running"
+    message: str = ""
+    extra: dict = field(default_factory=dict)
+
+
+class Simulation:
+    """Runs a built :class:`floodsph.case.build.Case` to ``t_end``.
+
+    ``on_frame(index, time, particles)`` callbacks (writers, gauges) fire at every output time,
+    including t = 0; ``progress`` is an object with ``update(dt, t, steps)`` and ``close()``.
+    """
+
+    def __init__(self, case, on_frame=(), progress=None):
+        self.case = case
+        self.constants = case.constants
+        self.particles: ParticleSet = case.particles
+        c = self.constants
+        self.grid = CellGrid.covering(case.domain_min, case.domain_max, 2.0 * c.h * CELL_MARGIN)
+        self.cell_list = CellList(self.grid, self.particles.capacity)
+        self.scratch = ParticleSet.empty(self.particles.dim, self.particles.capacity)
+        self.rates = RateEvaluator(c)
+        self.integrator = SymplecticIntegrator(c, self.rates)
+        self.health = HealthCheck(case.domain_min, case.domain_max, c.rho0, self.particles.capacity)
+        tcfg = case.config.time
+        self.schedule = OutputSchedule(tcfg.t_end, tcfg.output_interval, tcfg.output_times)
+        self.on_frame = list(on_frame)
+        self.progress = progress
+        self.time = 0.0
+        self.stats = RunStats()
+        self.mass_initial_kg = self.particles.fluid_mass()
+
+    def refresh_pressure(self) -> None:
+        """Pressure of every live particle from its density (Tait EOS) for output."""
+        c = self.constants
+        p = self.particles
+        sound = np.empty(p.n)
+        prr = np.empty(p.n)
+        update_pressure(p.rho, p.press, sound, prr, p.n, c.rho0, c.B, c.c0, c.gamma)
+
+    def _emit_frame(self) -> None:
+        t0 = _time.perf_counter()
+        self.refresh_pressure()
+        for callback in self.on_frame:
+            callback(self.stats.frames, self.time, self.particles)
+        self.stats.frames += 1
+        self.stats.output_time_s += _time.perf_counter() - t0
+
+    def step(self, dt_cap: float) -> float:
+        """Advance one step of at most ``dt_cap`` s; returns the step taken."""
+        self.cell_list.sort(self.particles, self.scratch)
+        return self.integrator.step(self.particles, self.cell_list, dt_cap)
+
+    def run(self) -> RunStats:
+        """Step to t_end, writing every scheduled output; raises :class:`SimulationUnstable`."""
+        s = self.stats
+        self.cell_list.sort(self.particles, self.scratch)
+        self._emit_frame()
+        s.output_time_s = 0.0  # count only output written inside the time loop
+        loop_start = _time.perf_counter()
+        try:
+            while not self.schedule.done:
+                t_next = self.schedule.next_time()
+                t_step = _time.perf_counter()
+                n = self.particles.n
+                dt = self.step(t_next - self.time)
+                t_new = self.time + dt
+                if t_next - t_new <= self.schedule.tol * max(1.0, t_next):
+                    t_new = t_next
+                s.steps += 1
+                if s.steps == 1:
+                    s.first_step_s = _time.perf_counter() - t_step
+                    s.first_step_particles = n
+                s.particle_steps += n
+                s.particles_max = max(s.particles_max, n)
+                s.dt_min_s = min(s.dt_min_s, dt)
+                s.dt_max_s = max(s.dt_max_s, dt)
+                problem = self.health.check(self.particles, t_new, s.steps)
+                if problem is not None:
+                    s.status = "unstable"
+                    s.message = str(problem)
+                    s.extra["instability"] = {"time_s": problem.time, "step": problem.step,
+                                              "count": problem.count, "problem": problem.problem,
+                                              "examples": problem.examples}
+                    raise SimulationUnstable(problem)
+                self.time = t_new
+                s.t_reached_s = t_new
+                if self.schedule.reached(t_new):
+                    self._emit_frame()
+                if self.progress is not None:
+                    self.progress.update(dt, self.time, s.steps)
+            s.status = "completed"
+        finally:
+            s.loop_time_s = _time.perf_counter() - loop_start
+            if self.progress is not None:
+                self.progress.close()
+        return s
+
+    def summary(self) -> dict:
+        """The run summary (``summary.json``); 2D masses are per metre of width."""
+        s = self.stats
+        p = self.particles
+        c = self.constants
+        # throughput excludes the first step, which carries the JIT compile / cache load
+        compute_s = max(s.loop_time_s - s.first_step_s - s.output_time_s, 1e-12)
+        steady_steps = s.particle_steps - s.first_step_particles
+        return {
+            "case": self.case.config.case.name,
+            "status": s.status,
+            "message": s.message,
+            "t_end_s": self.case.config.time.t_end,
+            "t_reached_s": s.t_reached_s,
+            "steps": s.steps,
+            "frames": s.frames,
+            "particles_max": s.particles_max,
+            "particles_fluid": p.count(KIND_FLUID),
+            "particles_wall": p.count(KIND_WALL),
+            "wall_time_s": s.loop_time_s,
+            "first_step_s": s.first_step_s,
+            "output_time_s": s.output_time_s,
+            "particle_steps_per_s": steady_steps / compute_s if s.steps > 1 else 0.0,
+            "threads": numba.get_num_threads(),
+            "dt_min_s": s.dt_min_s if s.steps else 0.0,
+            "dt_max_s": s.dt_max_s,
+            "dx_m": c.dx,
+            "h_m": c.h,
+            "c0_ms": c.c0,
+            "mass_initial_kg": self.mass_initial_kg,
+            "mass_final_kg": p.fluid_mass(),
+            "mass_in_kg": 0.0,
+            "mass_out_kg": 0.0,
+            **s.extra,
+        }

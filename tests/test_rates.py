@@ -1,0 +1,110 @@
+"""The fused pair loop against a direct O(N²) evaluation of the METHOD.md formulas; conservation."""
+
+import math
+
+import numpy as np
+import pytest
+
+from floodsph.integrate.symplectic import StepWork
+from floodsph.nnps.cell_list import CellGrid, CellList
+from floodsph.particles import KIND_FLUID, KIND_WALL, ParticleSet
+from floodsph.physics.constants import PhysicsConstants, smoothing_length
+from floodsph.physics.forces import RateEvaluator
+from floodsph.physics.kernels import kernel_normalisation
+
+
+def _random_block(seed=0, dx=0.01, n_side=14):
+    """A jittered fluid lattice over a two-layer wall floor, with random velocities and densities."""
+    rng = np.random.default_rng(seed)
+    g = (np.arange(n_side) + 0.5) * dx
+    X, Z = np.meshgrid(g, g)
+    fluid = np.c_[X.ravel(), Z.ravel()] + rng.uniform(-0.2, 0.2, (n_side * n_side, 2)) * dx
+    W, Zw = np.meshgrid(g, -(np.arange(2) + 0.5) * dx)
+    wall = np.c_[W.ravel(), Zw.ravel()]
+    pos = np.vstack([fluid, wall])
+    kind = np.r_[np.full(len(fluid), KIND_FLUID), np.full(len(wall), KIND_WALL)]
+    vel = np.zeros_like(pos)
+    vel[: len(fluid)] = rng.normal(0, 0.3, (len(fluid), 2))
+    rho = 1000.0 + rng.uniform(-5, 5, len(pos))
+    mass = np.full(len(pos), 1000.0 * dx * dx)
+    return ParticleSet.from_arrays(pos, kind, mass, rho, vel=vel)
+
+
+def _brute_rates(ps, c):
+    """Direct evaluation of METHOD.md eqs. (continuity, momentum, Monaghan Π, δ-SPH)."""
+    n = ps.n
+    x, v, rho, m, kind = ps.pos[:n], ps.vel[:n], ps.rho[:n], ps.mass[:n], ps.kind[:n]
+    h = c.h
+    alpha_d = kernel_normalisation(2, h)
+    B = c.B
+    P = B * ((rho / c.rho0) ** c.gamma - 1.0)
+    cs = c.c0 * (rho / c.rho0) ** ((c.gamma - 1) / 2)
+    acc = np.zeros((n, 2))
+    drho = np.zeros(n)
+    for a in range(n):
+        if kind[a] not in (KIND_FLUID, KIND_WALL):
+            continue
+        ddt = 0.0
+        for b in range(n):
+            if b == a or (kind[a] == KIND_WALL and kind[b] == KIND_WALL):
+                continue
+            r = x[a] - x[b]
+            r2 = r @ r
+            q = math.sqrt(r2) / h
+            if q >= 2.0:
+                continue
+            gradW = -5 * alpha_d / h**2 * (1 - q / 2) ** 3 * r
+            vab = v[a] - v[b]
+            drho[a] += m[b] * vab @ gradW
+            if kind[a] != KIND_FLUID:
+                continue
+            vr = vab @ r
+            pi = 0.0
+            if vr < 0:
+                mu = h * vr / (r2 + 0.01 * h * h)
+                pi = -c.alpha * 0.5 * (cs[a] + cs[b]) * mu / (0.5 * (rho[a] + rho[b]))
+            acc[a] -= m[b] * (P[a] / rho[a] ** 2 + P[b] / rho[b] ** 2 + pi) * gradW
+            if kind[b] == KIND_FLUID and c.density_diffusion != "none":
+                psi = rho[b] - rho[a]
+                if c.density_diffusion == "fourtakas":
+                    psi -= c.rho0 * ((1 + c.rho0 * c.g * (x[a, 1] - x[b, 1]) / B) ** (1 / c.gamma) - 1)
+                ddt += psi * ((-r) @ gradW) / (r2 + 0.01 * h * h) * m[b] / rho[b]
+        if kind[a] == KIND_FLUID:
+            acc[a] += c.gravity
+            drho[a] += c.delta * 2 * h * c.c0 * ddt
+    return acc, drho
+
+
+def _evaluate(ps, c):
+    grid = CellGrid.covering(ps.pos[: ps.n].min(0), ps.pos[: ps.n].max(0), 2 * c.h * 1.02)
+    cl = CellList(grid, ps.capacity)
+    cl.sort(ps, ParticleSet.empty(2, ps.capacity))
+    w = StepWork(ps.capacity, 2)
+    RateEvaluator(c).evaluate(ps.pos, ps.vel, ps.rho, ps, cl, w)
+    return w
+
+
+@pytest.mark.parametrize("mode", ["none", "molteni", "fourtakas"])
+def test_pair_loop_matches_direct_evaluation(mode):
+    dx = 0.01
+    ps = _random_block(dx=dx)
+    c = PhysicsConstants(dim=2, dx=dx, h=smoothing_length(dx, 2, 1.0), rho0=1000.0, gamma=7.0, c0=15.0,
+                         alpha=0.1, gravity=(0.0, -9.81), density_diffusion=mode, delta=0.1)
+    w = _evaluate(ps, c)  # sorts ps in place; the reference uses the sorted order too
+    acc_ref, drho_ref = _brute_rates(ps, c)
+    n = ps.n
+    assert np.allclose(w.acc[:n], acc_ref, rtol=1e-9, atol=1e-9 * np.abs(acc_ref).max())
+    assert np.allclose(w.drho[:n], drho_ref, rtol=1e-9, atol=1e-9 * np.abs(drho_ref).max())
+
+
+def test_fluid_forces_conserve_momentum_without_gravity():
+    dx = 0.01
+    ps = _random_block(seed=3, dx=dx)
+    ps.kind[: ps.n] = KIND_FLUID  # all fluid: internal forces must cancel pairwise
+    c = PhysicsConstants(dim=2, dx=dx, h=smoothing_length(dx, 2, 1.0), rho0=1000.0, gamma=7.0, c0=15.0,
+                         alpha=0.1, gravity=(0.0, 0.0))
+    w = _evaluate(ps, c)
+    n = ps.n
+    force = (ps.mass[:n, None] * w.acc[:n]).sum(axis=0)
+    scale = (ps.mass[:n, None] * np.abs(w.acc[:n])).sum(axis=0)
+    assert np.all(np.abs(force) < 1e-12 * scale)
