@@ -1,0 +1,138 @@
+"""profile_run: the free-surface profile η(x) of one saved frame, as a CSV (and optionally a PNG)."""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from floodsph.analysis.metrics import stations
+from floodsph.analysis.surface import free_surface_profile
+from floodsph.output.atomic import atomic_write_text
+from floodsph.output.reader import frame_at_time, read_frame
+
+CONFIG_NAME = "config.toml"
+
+
+@dataclass
+class Profile:
+    """Result of :func:`profile_run`: stations x [m], heights eta [m], the frame's time [s], files."""
+
+    x: np.ndarray
+    eta: np.ndarray
+    time: float
+    frame_path: Path
+    csv_path: Path
+    png_path: Path | None
+    threshold: float
+    method: str
+
+
+def read_run_config(run_dir: Path) -> dict[str, Any]:
+    """The run's resolved ``config.toml`` as a plain dict ({} if the run has none)."""
+    p = Path(run_dir) / CONFIG_NAME
+    if not p.is_file():
+        return {}
+    with open(p, "rb") as fh:
+        return tomllib.load(fh)
+
+
+def _lookup(cfg: dict, dotted: str):
+    node: Any = cfg
+    for part in dotted.split("."):
+        if not isinstance(node, dict) or part not in node:
+            return None
+        node = node[part]
+    return node
+
+
+def profile_parameters(frame: dict, cfg: dict, dim: int) -> dict[str, float]:
+    """h, dx, x range, z range [m] and threshold for a profile: frame attributes first (h, dx,
+    profile_x_min/max or x_min/max, z_min, z_max, surface_threshold), then the config
+    (particles.dx, physics.coef_h, domain.min/max, output.surface_threshold); threshold default 0.5."""
+    dmin, dmax = _lookup(cfg, "domain.min"), _lookup(cfg, "domain.max")
+    dx = frame.get("dx", _lookup(cfg, "particles.dx"))
+    h = frame.get("h")
+    if h is None and dx is not None and _lookup(cfg, "physics.coef_h") is not None:
+        h = float(_lookup(cfg, "physics.coef_h")) * math.sqrt(dim) * float(dx)
+
+    def first(*vals):
+        return next((v for v in vals if v is not None), None)
+
+    p = {
+        "h": h,
+        "dx": dx,
+        "x_min": first(frame.get("profile_x_min"), frame.get("x_min"), dmin[0] if dmin else None),
+        "x_max": first(frame.get("profile_x_max"), frame.get("x_max"), dmax[0] if dmax else None),
+        "z_min": first(frame.get("z_min"), dmin[-1] if dmin else None),
+        "z_max": first(frame.get("z_max"), dmax[-1] if dmax else None),
+        "threshold": first(frame.get("surface_threshold"), _lookup(cfg, "output.surface_threshold"), 0.5),
+    }
+    if dim == 3:
+        p["y"] = first(frame.get("profile_y"), 0.5 * (dmin[1] + dmax[1]) if dmin and dmax else None)
+    missing = [k for k, v in p.items() if v is None]
+    if missing:
+        raise ValueError(
+            f"cannot build a profile: {missing} not found in the frame attributes nor in {CONFIG_NAME} "
+            "(particles.dx, physics.coef_h, domain.min/max)"
+        )
+    return {k: float(v) for k, v in p.items()}
+
+
+def profile_run(
+    run_dir: Path,
+    time: float,
+    n: int = 1000,
+    csv_path: Path | None = None,
+    png_path: Path | None = None,
+    color_by: str = "pressure",
+    method: str = "threshold",
+    threshold: float | None = None,
+    tol: float = 1e-6,
+) -> Profile:
+    """Free-surface profile of the frame at ``time`` [s] (within ``tol`` [s], else ValueError listing
+    the available times) at ``n`` cell-centred stations over [x_min, x_max].
+
+    Writes ``csv_path`` (default ``run_dir/profiles/eta_t<time>s.csv``): a comment line
+    ``# floodsph free-surface profile, run=…, t=… s, threshold=…, method=…, h=… m``, then ``x_m,eta_m``
+    and n rows. η is sampled at dx/4 from 2h below z_min to z_max + h. If ``png_path`` is given,
+    also the particle plot with the profile (:func:`floodsph.analysis.plots.plot_particles_with_profile`).
+    """
+    run_dir = Path(run_dir)
+    _, t_frame, fpath = frame_at_time(run_dir, time, tol=tol, exact=True)
+    frame = read_frame(fpath)
+    dim = int(frame["dim"])
+    p = profile_parameters(frame, read_run_config(run_dir), dim)
+    thr = p["threshold"] if threshold is None else float(threshold)
+    h = p["h"]
+    x = stations(p["x_min"], p["x_max"], n)
+    xs = x if dim == 2 else np.column_stack([x, np.full(n, p["y"])])
+    eta = free_surface_profile(
+        frame["position"], frame["mass"], frame["density"], frame["kind"], h, dim, xs,
+        p["z_min"] - 2.0 * h, p["z_max"] + h, p["dx"] / 4.0, thr, method,
+    )
+    if csv_path is None:
+        csv_path = run_dir / "profiles" / f"eta_t{t_frame:.6g}s.csv"
+    csv_path = Path(csv_path)
+    lines = [
+        f"# floodsph free-surface profile, run={run_dir.name}, t={t_frame:.9g} s, threshold={thr:g}, "
+        f"method={method}, h={h:.6g} m" + (f", y={p['y']:g} m" if dim == 3 else ""),
+        "x_m,eta_m",
+    ] + [f"{xi:.9g},{'nan' if math.isnan(ei) else f'{ei:.9g}'}" for xi, ei in zip(x, eta)]
+    atomic_write_text(csv_path, "\n".join(lines) + "\n")
+    if png_path is not None:
+        from floodsph.analysis.plots import plot_particles_with_profile
+
+        plot_particles_with_profile(frame, x, eta, Path(png_path), color_by=color_by)
+    return Profile(x, eta, t_frame, fpath, csv_path, Path(png_path) if png_path else None, thr, method)
+
+
+def read_profile_csv(path: Path) -> tuple[str, np.ndarray, np.ndarray]:
+    """(comment line, x [m], eta [m]) of a profile CSV written by :func:`profile_run`."""
+    lines = Path(path).read_text(encoding="utf-8").splitlines()
+    data = np.array([[float(v) for v in ln.split(",")] for ln in lines[2:] if ln]).reshape(-1, 2)
+    return lines[0], data[:, 0], data[:, 1]

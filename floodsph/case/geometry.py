@@ -1,0 +1,133 @@
+"""Particle-lattice geometry (pure numpy): fluid fills, wall layers, region tests, hydrostatic density."""
+
+from __future__ import annotations
+
+import numpy as np
+from matplotlib.path import Path as MplPath
+
+#: relative tolerance (× dx) of the region tests, so points on a boundary count as inside
+TOL = 1e-6
+
+
+def box_lattice(lo, hi, dx: float) -> np.ndarray:
+    """Points lo + (i + ½)·dx filling the box [lo, hi] [m]; round(extent/dx) per axis. Shape (n, dim)."""
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    counts = np.maximum(np.rint((hi - lo) / dx).astype(int), 0)
+    axes = [lo[a] + (np.arange(counts[a]) + 0.5) * dx for a in range(lo.size)]
+    return np.stack([g.ravel() for g in np.meshgrid(*axes, indexing="ij")], axis=1)
+
+
+def polygon_fill(vertices, origin, dx: float) -> np.ndarray:
+    """Points of the global lattice origin + (i + ½)·dx inside the polygon ``vertices`` [m] (2D)."""
+    v, origin = np.asarray(vertices, float), np.asarray(origin, float)
+    i0 = np.floor((v.min(axis=0) - origin) / dx - 0.5).astype(int)
+    i1 = np.ceil((v.max(axis=0) - origin) / dx).astype(int)
+    axes = [origin[a] + (np.arange(i0[a], i1[a] + 1) + 0.5) * dx for a in range(2)]
+    pts = np.stack([g.ravel() for g in np.meshgrid(*axes, indexing="ij")], axis=1)
+    return pts[MplPath(v).contains_points(pts)]
+
+
+def box_wall(lo, hi, dx: float, layers: int, open_top: bool = True) -> np.ndarray:
+    """Wall particles [m] in a band of ``layers`` around the tank interior [lo, hi], corners filled.
+
+    Layer k lies at (k + ½)·dx outside each face; with ``open_top`` there is no band above hi[-1].
+    """
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    dim, offs = lo.size, (np.arange(layers) + 0.5) * dx
+    axes, bands = [], []
+    for a in range(dim):
+        n = max(int(np.rint((hi[a] - lo[a]) / dx)), 0)
+        parts = [lo[a] - offs[::-1], lo[a] + (np.arange(n) + 0.5) * dx]
+        flags = [np.ones(layers, bool), np.zeros(n, bool)]
+        if not (open_top and a == dim - 1):
+            parts.append(hi[a] + offs)
+            flags.append(np.ones(layers, bool))
+        axes.append(np.concatenate(parts))
+        bands.append(np.concatenate(flags))
+    grid = np.meshgrid(*axes, indexing="ij")
+    in_band = np.logical_or.reduce(np.meshgrid(*bands, indexing="ij"))
+    return np.stack([g[in_band] for g in grid], axis=1)
+
+
+def segment_wall(start, end, normal, dx: float, layers: int) -> np.ndarray:
+    """Wall particles [m] behind the segment start–end: max(1, round(L/dx)) points at (i + ½)·L/n
+    along it per layer, layer k at (k + ½)·dx behind the line (opposite to the unit ``normal``)."""
+    start, end, normal = (np.asarray(x, float) for x in (start, end, normal))
+    n = max(1, int(np.rint(np.linalg.norm(end - start) / dx)))
+    along = start + ((np.arange(n) + 0.5) / n)[:, None] * (end - start)
+    return np.concatenate([along - (k + 0.5) * dx * normal for k in range(layers)])
+
+
+def unique_points(pos: np.ndarray, dx: float) -> np.ndarray:
+    """Indices (in original order) of the first of each group of coincident points (to 1e-6·dx)."""
+    if len(pos) == 0:
+        return np.zeros(0, int)
+    keys = np.rint(pos / (dx * TOL)).astype(np.int64)
+    _, first = np.unique(keys, axis=0, return_index=True)
+    return np.sort(first)
+
+
+def inside_box(pos: np.ndarray, lo, hi, tol: float = 0.0) -> np.ndarray:
+    """Mask of points in the box [lo − tol, hi + tol] (a negative tol tests the strict interior)."""
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    return np.all((pos >= lo - tol) & (pos <= hi + tol), axis=1)
+
+
+def in_box_wall_band(pos: np.ndarray, lo, hi, band: float, open_top: bool, dx: float) -> np.ndarray:
+    """Mask of points in the solid band (thickness ``band`` [m]) of a box wall of interior [lo, hi]."""
+    tol = TOL * dx
+    outer_hi = np.asarray(hi, float) + band
+    if open_top:
+        outer_hi[-1] = hi[-1]
+    outer = inside_box(pos, np.asarray(lo, float) - band, outer_hi, tol)
+    return outer & ~inside_box(pos, lo, hi, tol)
+
+
+def in_segment_band(pos: np.ndarray, start, end, normal, band: float, dx: float) -> np.ndarray:
+    """Mask of points behind the segment line (opposite to ``normal``), within its length and ``band`` [m]."""
+    start, end, normal = (np.asarray(x, float) for x in (start, end, normal))
+    length = np.linalg.norm(end - start)
+    tol = TOL * dx
+    rel = pos - start
+    s = rel @ ((end - start) / length)
+    d = rel @ normal
+    return (s >= -tol) & (s <= length + tol) & (d < -tol) & (d >= -band - tol)
+
+
+def in_polygon(pos: np.ndarray, vertices) -> np.ndarray:
+    """Mask of 2D points inside the polygon ``vertices``."""
+    return MplPath(np.asarray(vertices, float)).contains_points(pos) if len(pos) else np.zeros(0, bool)
+
+
+def hydrostatic_density(z: np.ndarray, z_top: float, rho0: float, g: float, B: float, gamma: float) -> np.ndarray:
+    """ρ [kg/m³] whose Tait pressure B[(ρ/ρ0)^γ − 1] equals ρ0 g (z_top − z): ρ0(1 + ρ0 g (z_top − z)/B)^(1/γ)."""
+    return rho0 * (1.0 + rho0 * g * (z_top - np.asarray(z, float)) / B) ** (1.0 / gamma)
+
+
+def water_level_above(points: np.ndarray, fluid_pos: np.ndarray, fluid_level: np.ndarray, dx: float,
+                      reach: int) -> np.ndarray:
+    """Water level [m] over each point: the level of the horizontally nearest fluid column within
+    ``reach`` columns of width dx (NaN where there is none). Columns are dx-wide bins of the
+    horizontal coordinates (all axes but the last)."""
+    levels = np.full(len(points), np.nan)
+    if len(points) == 0 or len(fluid_pos) == 0:
+        return levels
+    origin = fluid_pos[:, :-1].min(axis=0)
+    fkey = np.floor((fluid_pos[:, :-1] - origin) / dx).astype(np.int64)
+    shape = fkey.max(axis=0) + 1
+    flat = np.ravel_multi_index(fkey.T, shape)
+    column_level = np.full(int(np.prod(shape)), -np.inf)
+    np.maximum.at(column_level, flat, fluid_level)
+    pkey = np.floor((points[:, :-1] - origin) / dx).astype(np.int64)
+    best = np.full(len(points), np.inf)
+    hdim = points.shape[1] - 1
+    for off in np.ndindex(*([2 * reach + 1] * hdim)):
+        key = pkey + (np.asarray(off) - reach)
+        ok = np.all((key >= 0) & (key < shape), axis=1)
+        lev = np.full(len(points), -np.inf)
+        lev[ok] = column_level[np.ravel_multi_index(key[ok].T, shape)]
+        dist = np.sum((np.asarray(off) - reach) ** 2)
+        take = np.isfinite(lev) & (dist < best)
+        levels[take] = lev[take]
+        best[take] = dist
+    return levels

@@ -1,0 +1,119 @@
+"""Command line: floodsph run | cases | profile | bench."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from .config.errors import CaseConfigError
+
+EXIT_BAD_INPUT = 2
+EXIT_UNSTABLE = 3
+
+
+def _cmd_run(args) -> int:
+    from .runner import run_case
+    from .simulation import SimulationUnstable
+
+    try:
+        summary, run_dir = run_case(args.case, out=args.out, dx=args.dx, t_end=args.t_end,
+                                    overrides=args.set or (), progress=not args.no_progress)
+    except SimulationUnstable as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        print("every frame written before the failure is kept; summary.json records the diagnosis",
+              file=sys.stderr)
+        return EXIT_UNSTABLE
+    print(f"run folder: {run_dir}")
+    return 0
+
+
+def _cmd_cases(args) -> int:
+    from .config.load import builtin_cases
+
+    cases = builtin_cases()
+    width = max(len(n) for n in cases)
+    for name, (_, description) in cases.items():
+        print(f"{name:<{width}}  {description}")
+    return 0
+
+
+def _cmd_profile(args) -> int:
+    from .analysis.profile import profile_run
+
+    try:
+        profile_run(Path(args.run_dir), args.time, n=args.n, csv_path=Path(args.csv),
+                    png_path=Path(args.png) if args.png else None, color_by=args.color_by,
+                    method=args.method)
+    except (FileNotFoundError, ValueError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    print(f"profile at t = {args.time:g} s written to {args.csv}" + (f" and {args.png}" if args.png else ""))
+    return 0
+
+
+def _cmd_bench(args) -> int:
+    from .bench import run_bench
+    from .output.summary import write_summary
+
+    overrides = [f"physics.density_diffusion=\"{args.density_diffusion}\""] if args.density_diffusion else []
+    result = run_bench(args.particles, args.steps, overrides=overrides)
+    print(f"particles              {result['particles']}")
+    print(f"steps                  {result['steps']}")
+    print(f"wall time              {result['wall_time_s']:.3f} s  (JIT warm-up {result['warmup_s']:.1f} s)")
+    print(f"particle-steps/s       {result['particle_steps_per_s'] / 1e6:.3f} M")
+    print(f"force evaluations/s    {result['force_evaluations_per_s'] / 1e6:.3f} M")
+    print(f"threads                {result['threads']}")
+    print(f"density diffusion      {result['density_diffusion']}")
+    if args.json:
+        write_summary(Path(args.json), result)
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="floodsph", description="Weakly compressible SPH for urban flooding.")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    r = sub.add_parser("run", help="run a case file or a built-in case")
+    r.add_argument("case", help="path of a TOML case file, or a built-in case name (see 'floodsph cases')")
+    r.add_argument("--out", type=Path, help="run folder (default runs/<case name>)")
+    r.add_argument("--dx", type=float, help="override particles.dx, the particle spacing [m]")
+    r.add_argument("--t-end", type=float, help="override time.t_end [s]")
+    r.add_argument("--set", action="append", metavar="KEY=VALUE", help="override any field, e.g. physics.alpha=0.05")
+    r.add_argument("--no-progress", action="store_true", help="no progress bar")
+    r.set_defaults(func=_cmd_run)
+
+    c = sub.add_parser("cases", help="list the built-in cases")
+    c.set_defaults(func=_cmd_cases)
+
+    pr = sub.add_parser("profile", help="free-surface profile η(x) of a run at a time")
+    pr.add_argument("run_dir")
+    pr.add_argument("--time", type=float, required=True, help="output time [s]")
+    pr.add_argument("--n", type=int, default=1000, help="number of stations (default 1000)")
+    pr.add_argument("--csv", required=True, help="CSV file to write (x_m, eta_m)")
+    pr.add_argument("--png", help="also draw the particles with the profile over them")
+    pr.add_argument("--color-by", choices=("pressure", "speed"), default="pressure")
+    pr.add_argument("--method", choices=("threshold", "integral"), default="threshold")
+    pr.set_defaults(func=_cmd_profile)
+
+    b = sub.add_parser("bench", help="time the dry dam break at about N particles")
+    b.add_argument("--particles", type=int, default=20000)
+    b.add_argument("--steps", type=int, default=200)
+    b.add_argument("--density-diffusion", choices=("none", "molteni", "fourtakas"))
+    b.add_argument("--json", help="write the results as JSON")
+    b.set_defaults(func=_cmd_bench)
+    return p
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except CaseConfigError as exc:
+        print(f"error: invalid case\n{exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,73 @@
+"""Reading HDF5 frames back: the list of (index, time, path), one frame as a dict, frame at a time."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from floodsph.output.writers import FRAMES_DIR
+
+DATASETS = ("position", "velocity", "density", "pressure", "mass", "kind", "id", "tracer", "zone")
+_FRAME_RE = re.compile(r"^frame_(\d+)\.h5$")
+
+
+def _scalar(value):
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, bytes):
+        return value.decode()
+    return value
+
+
+def frame_times(run_dir: Path) -> list[tuple[int, float, Path]]:
+    """(index, time [s], path) of every complete frame in ``run_dir/frames``, sorted by index."""
+    out = []
+    for p in (Path(run_dir) / FRAMES_DIR).glob("frame_*.h5"):
+        m = _FRAME_RE.match(p.name)
+        if not m:
+            continue
+        with h5py.File(p, "r") as f:
+            out.append((int(f.attrs.get("index", int(m.group(1)))), float(f.attrs["time"]), p))
+    return sorted(out, key=lambda e: (e[0], e[1]))
+
+
+def read_frame(path: Path) -> dict[str, np.ndarray | float]:
+    """One frame: its datasets as arrays (names as written) and its attributes as Python scalars."""
+    out: dict[str, np.ndarray | float] = {}
+    with h5py.File(path, "r") as f:
+        for name, ds in f.items():
+            out[name] = ds[()]
+        for key, value in f.attrs.items():
+            out[key] = _scalar(value)
+    return out
+
+
+def nearest_frame(run_dir: Path, t: float) -> tuple[int, float, Path]:
+    """The frame whose time is closest to ``t`` [s]; FileNotFoundError if the run has no frames."""
+    frames = frame_times(run_dir)
+    if not frames:
+        raise FileNotFoundError(f"no frames in {Path(run_dir) / FRAMES_DIR}")
+    return min(frames, key=lambda e: (abs(e[1] - t), e[0]))
+
+
+def available_times_text(run_dir: Path, limit: int = 40) -> str:
+    """The run's frame times as text, e.g. ``"0, 0.1, 0.2 s"`` (elided past ``limit``)."""
+    times = [e[1] for e in frame_times(run_dir)]
+    shown = [f"{x:.9g}" for x in times]
+    if len(shown) > limit:
+        shown = shown[: limit // 2] + ["…"] + shown[-limit // 2 :]
+    return ", ".join(shown) + " s" if shown else "none"
+
+
+def frame_at_time(run_dir: Path, t: float, tol: float = 1e-9, exact: bool = True) -> tuple[int, float, Path]:
+    """The frame at time ``t`` [s]: the nearest one; with ``exact`` it must lie within
+    max(tol, 1e-6·|t|) [s] of ``t``, else ValueError naming the available times."""
+    best = nearest_frame(run_dir, t)
+    if exact and abs(best[1] - t) > max(tol, 1e-6 * abs(t)):
+        raise ValueError(
+            f"no frame at t={t:.9g} s in {run_dir} (nearest {best[1]:.9g} s); available: {available_times_text(run_dir)}"
+        )
+    return best

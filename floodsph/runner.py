@@ -1,0 +1,107 @@
+"""run_case: case file → validated config → particles → simulation → run folder (frames, gauges, summary)."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+
+from .case.build import Case, build_case
+from .config.load import config_to_toml, load_case_config
+from .output.atomic import atomic_write_text
+from .output.gauges import GaugeRecorder
+from .output.summary import write_summary
+from .output.writers import FrameWriter
+from .particles import KIND_FLUID, KIND_WALL
+from .progress import ProgressBar
+from .simulation import Simulation, SimulationUnstable
+
+#: what a run folder holds, and what a new run into an existing folder replaces
+RUN_PRODUCTS = ("frames", "vtk", "gauges", "frames.pvd", "summary.json", "config.toml")
+
+
+def default_run_dir(case_name: str, root: Path = Path("runs")) -> Path:
+    """``runs/<case>``, or ``runs/<case>-2``, ``-3``… if that already holds a run."""
+    candidate = root / case_name
+    k = 2
+    while candidate.exists() and any(candidate.iterdir()):
+        candidate = root / f"{case_name}-{k}"
+        k += 1
+    return candidate
+
+
+def prepare_run_dir(run_dir: Path) -> None:
+    """Create the folder and remove the products of an earlier run in it (only floodsph's own files)."""
+    run_dir.mkdir(parents=True, exist_ok=True)
+    for name in RUN_PRODUCTS:
+        p = run_dir / name
+        if p.is_dir():
+            shutil.rmtree(p)
+        elif p.exists():
+            p.unlink()
+
+
+def frame_attrs(case: Case) -> dict:
+    """Scalars stored on every frame so the analysis tools need nothing else."""
+    c = case.constants
+    z_axis = c.dim - 1
+    x_lo, x_hi = float(case.domain_min[0]), float(case.domain_max[0])
+    boxes = [w for w in case.config.wall if w.shape == "box"]
+    if boxes:  # the profile spans the inside of the (first) tank
+        x_lo, x_hi = float(boxes[0].min[0]), float(boxes[0].max[0])
+    return {
+        "h": c.h, "dx": c.dx, "c0": c.c0, "rho0": c.rho0,
+        "x_min": float(case.domain_min[0]), "x_max": float(case.domain_max[0]),
+        "z_min": float(case.domain_min[z_axis]), "z_max": float(case.domain_max[z_axis]),
+        "profile_x_min": x_lo, "profile_x_max": x_hi,
+        "surface_threshold": case.config.output.surface_threshold,
+        "case": case.config.case.name,
+    }
+
+
+def run_case(source, out: Path | None = None, dx: float | None = None, t_end: float | None = None,
+             overrides=(), progress: bool = True, log=print) -> tuple[dict, Path]:
+    """Validate, build and run a case; returns (summary, run_dir).
+
+    Raises :class:`floodsph.config.errors.CaseConfigError` before any compute for bad input and
+    :class:`SimulationUnstable` (after writing the summary and keeping every frame) if the run fails.
+    """
+    cfg = load_case_config(source, overrides=overrides, dx=dx, t_end=t_end)
+    case = build_case(cfg)
+    run_dir = Path(out) if out is not None else default_run_dir(cfg.case.name)
+    prepare_run_dir(run_dir)
+    atomic_write_text(run_dir / "config.toml", config_to_toml(cfg))
+    c = case.constants
+    p = case.particles
+    log(f"floodsph: case '{cfg.case.name}' → {run_dir}")
+    log(f"  {p.count(KIND_FLUID)} fluid + {p.count(KIND_WALL)} wall particles, dx = {c.dx:g} m, "
+        f"h = {c.h:.4g} m, c0 = {c.c0:.4g} m/s, α = {c.alpha:g}, density diffusion: {c.density_diffusion}")
+    callbacks = []
+    writer = None
+    if cfg.output.hdf5 or cfg.output.vtk:
+        writer = FrameWriter(run_dir, c.dim, vtk=cfg.output.vtk, hdf5=cfg.output.hdf5, attrs=frame_attrs(case))
+        callbacks.append(writer.write)
+    if cfg.gauge:
+        z_axis = c.dim - 1
+        gauges = GaugeRecorder(run_dir, cfg.gauge, c.h, c.dim,
+                               (float(case.domain_min[z_axis]), float(case.domain_max[z_axis])), c.dx,
+                               threshold=cfg.output.surface_threshold)
+        callbacks.append(lambda index, time, particles: gauges.record(time, particles))
+    bar = ProgressBar(cfg.time.t_end, label=cfg.case.name, enabled=progress)
+    sim = Simulation(case, on_frame=callbacks, progress=bar)
+    try:
+        sim.run()
+    except SimulationUnstable:
+        summary = sim.summary()
+        write_summary(run_dir / "summary.json", summary)
+        raise
+    finally:
+        if writer is not None:
+            writer.close()
+    summary = sim.summary()
+    write_summary(run_dir / "summary.json", summary)
+    log(f"  {summary['steps']} steps to t = {summary['t_reached_s']:.4g} s in {summary['wall_time_s']:.1f} s "
+        f"({summary['particle_steps_per_s'] / 1e6:.2f} M particle-steps/s, {summary['threads']} threads); "
+        f"fluid mass {summary['mass_initial_kg']:.6g} → {summary['mass_final_kg']:.6g} kg/m")
+    return summary, run_dir

@@ -1,0 +1,169 @@
+"""build_case: particle lattices, wall layers, initial density, mass, sound speed, ids."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from floodsph.case.build import build_case
+from floodsph.case.geometry import box_wall, polygon_fill
+from floodsph.config.errors import CaseConfigError
+from floodsph.config.load import load_case_config, validate_config
+from floodsph.particles import KIND_FLUID, KIND_WALL
+
+DX = 0.01
+
+
+def tank(**changes) -> dict:
+    """A 0.4 m × 0.3 m still-water block in a 0.4 m wide open tank (the built-in hydrostatic case)."""
+    data = {
+        "case": {"name": "t"},
+        "domain": {"min": [-0.05, -0.05], "max": [0.45, 0.7]},
+        "particles": {"dx": DX},
+        "time": {"t_end": 1.0, "output_interval": 0.1},
+        "fluid": [{"shape": "box", "min": [0.0, 0.0], "max": [0.4, 0.3]}],
+        "wall": [{"shape": "box", "min": [0.0, 0.0], "max": [0.4, 0.4]}],
+    }
+    for key, value in changes.items():
+        section, _, field = key.partition("__")
+        target = data.setdefault(section, {})
+        if isinstance(target, list):
+            target = target[0]
+        if value is None:
+            target.pop(field)
+        else:
+            target[field] = value
+    return data
+
+
+def build(**changes):
+    return build_case(validate_config(tank(**changes)))
+
+
+def parts(case):
+    p = case.particles
+    pos, kind = p.pos[: p.n], p.kind[: p.n]
+    return pos[kind == KIND_FLUID], pos[kind == KIND_WALL]
+
+
+def test_box_counts_exact_and_order():
+    case = build()
+    p = case.particles
+    assert p.count(KIND_FLUID) == 40 * 30
+    assert p.count(KIND_WALL) == (40 + 2 * 3) * 3 + 2 * 3 * 40  # bottom band with corners + two sides
+    assert p.n == p.capacity and (p.kind[:1200] == KIND_FLUID).all() and (p.kind[1200:] == KIND_WALL).all()
+    assert np.array_equal(p.ident, np.arange(p.n)) and p.next_id == p.n
+    fluid, _ = parts(case)
+    assert np.allclose(fluid.min(axis=0), [DX / 2, DX / 2]) and np.allclose(fluid.max(axis=0), [0.4 - DX / 2, 0.3 - DX / 2])
+
+
+def test_fluid_to_first_wall_layer_spacing_is_dx():
+    fluid, wall = parts(build())
+    d = np.sqrt(((fluid[:, None, :] - wall[None, :, :]) ** 2).sum(-1))
+    assert d.min() == pytest.approx(DX, rel=1e-9)
+    assert np.isclose(wall[:, 1], -DX / 2).sum() == 40 + 2 * 3
+
+
+def test_no_duplicate_wall_particles():
+    _, wall = parts(build())
+    d = np.sqrt(((wall[:, None, :] - wall[None, :, :]) ** 2).sum(-1))
+    np.fill_diagonal(d, np.inf)
+    assert d.min() == pytest.approx(DX, rel=1e-9)
+    # a closed box: corners of the lid are filled once as well
+    closed = box_wall([0, 0], [0.1, 0.1], DX, 2, open_top=False)
+    assert len(closed) == 14 * 14 - 10 * 10 and len(np.unique(closed.round(9), axis=0)) == len(closed)
+
+
+def test_overlapping_walls_do_not_stack():
+    seg = {"shape": "segment", "start": [0.0, 0.0], "end": [0.4, 0.0], "normal": [0.0, 1.0]}
+    data = tank()
+    data["wall"].append(seg)
+    case_two = build_case(validate_config(data))
+    assert case_two.particles.count(KIND_WALL) == build().particles.count(KIND_WALL)
+
+
+@pytest.mark.parametrize("coef_h, layers", [(1.0, 3), (1.5, 5), (0.7, 2)])
+def test_default_layers(coef_h, layers):
+    case = build(physics__coef_h=coef_h)
+    _, wall = parts(case)
+    assert layers == math.ceil(2 * case.constants.h / DX - 1e-9)
+    assert len(np.unique(wall[wall[:, 1] < 0, 1].round(9))) == layers
+
+
+def test_segment_wall_behind_line():
+    data = tank()
+    data["wall"] = [{"shape": "segment", "start": [0.4, 0.0], "end": [0.0, 0.0], "normal": [0.0, 3.0], "layers": 2}]
+    _, wall = parts(build_case(validate_config(data)))
+    assert len(wall) == 40 * 2 and (wall[:, 1] < 0).all()
+    assert np.allclose(np.unique(wall[:, 1].round(9)), [-1.5 * DX, -0.5 * DX])
+
+
+def test_polygon_fill_count_matches_area():
+    r, nv = 0.1, 128
+    ang = np.linspace(0, 2 * np.pi, nv, endpoint=False)
+    circle = np.stack([0.2 + r * np.cos(ang), 0.15 + r * np.sin(ang)], axis=1)
+    area = 0.5 * nv * r * r * np.sin(2 * np.pi / nv)
+    assert len(polygon_fill(circle, [-0.05, -0.05], 0.005)) * 0.005**2 == pytest.approx(area, rel=0.02)
+    tri = [[0.0, 0.0], [0.4, 0.0], [0.0, 0.3]]
+    case = build(fluid__shape="polygon", fluid__vertices=tri, fluid__min=None, fluid__max=None)
+    assert case.particles.count(KIND_FLUID) * DX**2 == pytest.approx(0.5 * 0.4 * 0.3, rel=0.02)
+
+
+def test_hydrostatic_density_gives_hydrostatic_pressure():
+    case = build()
+    c, p = case.constants, case.particles
+    fluid = p.kind[: p.n] == KIND_FLUID
+    rho, z = p.rho[: p.n][fluid], p.pos[: p.n][fluid, 1]
+    press = c.B * ((rho / c.rho0) ** c.gamma - 1.0)
+    assert np.allclose(press, c.rho0 * 9.81 * (0.3 - z), rtol=1e-9, atol=1e-9)
+    assert np.all(p.vel[: p.n][~fluid] == 0.0)
+    # walls start in equilibrium: hydrostatic under the water level beside/above them, ρ0 above it
+    zw = p.pos[: p.n][~fluid, 1]
+    pw = c.B * ((p.rho[: p.n][~fluid] / c.rho0) ** c.gamma - 1.0)
+    assert np.allclose(pw[zw < 0.3], c.rho0 * 9.81 * (0.3 - zw[zw < 0.3]), rtol=1e-9)
+    assert np.all(p.rho[: p.n][~fluid][zw > 0.3] == 1000.0)
+    flat = build(fluid__hydrostatic=False, fluid__velocity=[0.5, 0.0]).particles
+    assert np.all(flat.rho[: flat.n] == 1000.0)  # no hydrostatic fluid: walls at ρ0 too
+    assert np.all(flat.vel[: flat.n][flat.kind[: flat.n] == KIND_FLUID] == [0.5, 0.0])
+
+
+def test_mass_sound_speed_and_constants():
+    case = build()
+    c = case.constants
+    assert np.allclose(case.particles.mass, 1000.0 * DX**2)
+    assert case.depth_max == pytest.approx(0.3)
+    assert c.c0 == pytest.approx(20.0 * math.sqrt(9.81 * 0.3))
+    assert c.h == pytest.approx(math.sqrt(2) * DX) and c.gravity == (0.0, -9.81) and c.cfl == 0.2
+    assert build(physics__c0=55.0).constants.c0 == 55.0
+    assert build(physics__speed_max=10.0).constants.c0 == pytest.approx(200.0)
+    assert np.allclose(case.domain_min, [-0.05, -0.05]) and np.allclose(case.domain_max, [0.45, 0.7])
+
+
+def test_builtin_stoker_depth():
+    case = build_case(load_case_config("dambreak-stoker"))
+    assert case.depth_max == pytest.approx(0.25) and case.particles.count(KIND_FLUID) == 600 * 50 + 600 * 5
+
+
+def test_geometry_errors():
+    with pytest.raises(CaseConfigError, match=r"fluid\[0\]: generates no particles"):
+        build(fluid__max=[0.004, 0.3])
+    data = tank()
+    data["fluid"].append({"shape": "box", "min": [0.1, 0.1], "max": [0.2, 0.2]})
+    with pytest.raises(CaseConfigError, match=r"fluid\[1\]: overlaps fluid\[0\]"):
+        build_case(validate_config(data))
+    with pytest.raises(CaseConfigError, match=r"fluid\[0\]: overlaps wall\[0\]"):
+        build(wall__min=[0.0, 0.05])
+
+
+def test_three_dimensional_box():
+    data = tank()
+    data.update(domain={"min": [-0.05, -0.05, -0.05], "max": [0.15, 0.15, 0.3]})
+    data["fluid"] = [{"shape": "box", "min": [0.0, 0.0, 0.0], "max": [0.1, 0.1, 0.1]}]
+    data["wall"] = [{"shape": "box", "min": [0.0, 0.0, 0.0], "max": [0.1, 0.1, 0.2], "layers": 2}]
+    case = build_case(validate_config(data))
+    assert case.constants.dim == 3 and case.constants.gravity == (0.0, 0.0, -9.81)
+    assert case.particles.count(KIND_FLUID) == 1000
+    assert case.particles.count(KIND_WALL) == 14 * 14 * 22 - 10 * 10 * 20
+    assert np.allclose(case.particles.mass, 1000.0 * DX**3)
