@@ -88,20 +88,24 @@ def build_parser() -> argparse.ArgumentParser:
     c.set_defaults(func=_cmd_cases)
 
     pr = sub.add_parser("profile", help="free-surface profile η(x) of a run at a time")
-    pr.add_argument("run_dir")
+    pr.add_argument("run_dir", help="run folder written by 'floodsph run'")
     pr.add_argument("--time", type=float, required=True, help="output time [s]")
     pr.add_argument("--n", type=int, default=1000, help="number of stations (default 1000)")
     pr.add_argument("--csv", required=True, help="CSV file to write (x_m, eta_m)")
     pr.add_argument("--png", help="also draw the particles with the profile over them")
-    pr.add_argument("--color-by", choices=("pressure", "speed"), default="pressure")
-    pr.add_argument("--method", choices=("threshold", "integral"), default="threshold")
+    pr.add_argument("--color-by", choices=("pressure", "speed"), default="pressure",
+                    help="particle colouring of the picture (default pressure)")
+    pr.add_argument("--method", choices=("threshold", "integral"), default="threshold",
+                    help="free-surface definition: fluid-fraction threshold crossing, or integrated depth "
+                         "(default threshold)")
     pr.set_defaults(func=_cmd_profile)
 
     b = sub.add_parser("bench", help="time the dry dam break at about N particles")
-    b.add_argument("--particles", type=int, default=20000)
-    b.add_argument("--steps", type=int, default=200)
-    b.add_argument("--density-diffusion", choices=("none", "molteni", "fourtakas"))
-    b.add_argument("--json", help="write the results as JSON")
+    b.add_argument("--particles", type=int, default=20000, help="approximate particle count (default 20000)")
+    b.add_argument("--steps", type=int, default=200, help="timed steps after one warm-up step (default 200)")
+    b.add_argument("--density-diffusion", choices=("none", "molteni", "fourtakas"),
+                   help="density-diffusion variant (default: the case file's, none)")
+    b.add_argument("--json", help="also write the results to this JSON file")
     b.set_defaults(func=_cmd_bench)
     return p
 

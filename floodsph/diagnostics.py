@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit, prange
 
-from .particles import KIND_FLUID, KIND_NAMES
+from .particles import KIND_DEAD, KIND_FLUID, KIND_NAMES
 
 PROBLEM_NONE = 0
 PROBLEM_NAN = 1
@@ -28,13 +28,16 @@ PROBLEM_TEXT = {
 def classify_particles(pos, vel, rho, kind, n, lo, hi, rho_lo, rho_hi, problem):
     """problem[a] = the first failing check of particle a (0 if healthy); returns the count failing.
 
-    NaN is checked for every kind; density bounds [rho_lo, rho_hi] for fluid only; the domain box
+    Dead slots are skipped; NaN is checked for every other kind; density bounds [rho_lo, rho_hi] for fluid only; the domain box
     [lo, hi] for every kind.
     """
     dim = pos.shape[1]
     bad = 0
     for a in prange(n):
         code = PROBLEM_NONE
+        if kind[a] == KIND_DEAD:
+            problem[a] = code
+            continue
         ok = math.isfinite(rho[a])
         for k in range(dim):
             ok = ok and math.isfinite(pos[a, k]) and math.isfinite(vel[a, k])

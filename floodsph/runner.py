@@ -11,6 +11,7 @@ from .case.build import Case, build_case
 from .config.load import config_to_toml, load_case_config
 from .output.atomic import atomic_write_text
 from .output.gauges import GaugeRecorder
+from .output.mass_balance import MassBalanceRecorder
 from .output.summary import write_summary
 from .output.writers import FrameWriter
 from .particles import KIND_FLUID, KIND_WALL
@@ -18,7 +19,7 @@ from .progress import ProgressBar
 from .simulation import Simulation, SimulationUnstable
 
 #: what a run folder holds, and what a new run into an existing folder replaces
-RUN_PRODUCTS = ("frames", "vtk", "gauges", "frames.pvd", "summary.json", "config.toml")
+RUN_PRODUCTS = ("frames", "vtk", "gauges", "frames.pvd", "summary.json", "config.toml", "mass_balance.csv")
 
 
 def default_run_dir(case_name: str, root: Path = Path("runs")) -> Path:
@@ -89,7 +90,8 @@ def run_case(source, out: Path | None = None, dx: float | None = None, t_end: fl
                                threshold=cfg.output.surface_threshold)
         callbacks.append(lambda index, time, particles: gauges.record(time, particles))
     bar = ProgressBar(cfg.time.t_end, label=cfg.case.name, enabled=progress)
-    sim = Simulation(case, on_frame=callbacks, progress=bar)
+    sim = Simulation(case, on_frame=callbacks, progress=bar, log=log)
+    sim.on_frame.append(MassBalanceRecorder(run_dir, sim).record)
     try:
         sim.run()
     except SimulationUnstable:

@@ -13,9 +13,10 @@ from .diagnostics import HealthCheck, Instability
 from .integrate.symplectic import SymplecticIntegrator
 from .nnps.cell_list import CellGrid, CellList
 from .output.schedule import OutputSchedule
-from .particles import KIND_FLUID, KIND_WALL, ParticleSet
+from .particles import KIND_BUFFER, KIND_FLUID, KIND_WALL, ParticleSet
 from .physics.eos import update_pressure
 from .physics.forces import RateEvaluator
+from .physics.open_bc import OpenBoundaries
 
 #: cells are this much wider than the support 2h, so the half-step evaluation on the cell list
 #: built at step start still finds every pair (a particle moves ≪ 1 % of h per half step).
@@ -57,8 +58,9 @@ class Simulation:
     including t = 0; ``progress`` is an object with ``update(dt, t, steps)`` and ``close()``.
     """
 
-    def __init__(self, case, on_frame=(), progress=None):
+    def __init__(self, case, on_frame=(), progress=None, log=None, extrapolator=None):
         self.case = case
+        self.log = log or (lambda message: None)
         self.constants = case.constants
         self.particles: ParticleSet = case.particles
         c = self.constants
@@ -75,6 +77,24 @@ class Simulation:
         self.time = 0.0
         self.stats = RunStats()
         self.mass_initial_kg = self.particles.fluid_mass()
+        zones = getattr(case, "zones", [])
+        self.open_bc = None
+        self._spawn_bound = 0
+        if zones:
+            if extrapolator is None:
+                from .physics.extrapolation import BufferExtrapolator
+
+                extrapolator = BufferExtrapolator(self.rates.kern)
+            self.open_bc = OpenBoundaries(zones, c, extrapolator)
+            self._spawn_bound = self.open_bc.spawn_bound(self.particles)
+
+    def ensure_capacity(self, needed: int) -> None:
+        """Grow every particle-sized array (outside the hot loop) so ``needed`` particles fit."""
+        p = self.particles
+        if p.ensure_capacity(needed):
+            self.scratch = ParticleSet.empty(p.dim, p.capacity)
+            self.cell_list.resize(p.capacity)
+            self.log(f"particle capacity grown to {p.capacity} (needed {needed})")
 
     def refresh_pressure(self) -> None:
         """Pressure of every live particle from its density (Tait EOS) for output."""
@@ -93,9 +113,38 @@ class Simulation:
         self.stats.output_time_s += _time.perf_counter() - t0
 
     def step(self, dt_cap: float) -> float:
-        """Advance one step of at most ``dt_cap`` s; returns the step taken."""
-        self.cell_list.sort(self.particles, self.scratch)
-        return self.integrator.step(self.particles, self.cell_list, dt_cap)
+        """Advance one step of at most ``dt_cap`` s; returns the step taken.
+
+        cell list (sort) → buffer quantities at t → symplectic step → open-boundary bookkeeping.
+        """
+        p = self.particles
+        if self.open_bc is not None and p.n + self._spawn_bound > p.capacity:
+            self.ensure_capacity(p.n + self._spawn_bound)
+        self.cell_list.sort(p, self.scratch)
+        if self.open_bc is not None:
+            self.open_bc.assign(p, self.cell_list, self.time)
+        dt = self.integrator.step(p, self.cell_list, dt_cap)
+        if self.open_bc is not None and self.open_bc.update(p):
+            self.ensure_capacity(p.n + self._spawn_bound)
+        return dt
+
+    @property
+    def mass_in_kg(self) -> float:
+        """Fluid mass that entered through open boundaries so far [kg/m in 2D]."""
+        return float(self.open_bc.mass_in.sum()) if self.open_bc is not None else 0.0
+
+    @property
+    def mass_out_kg(self) -> float:
+        """Fluid mass that left through open boundaries so far [kg/m in 2D]."""
+        return float(self.open_bc.mass_out.sum()) if self.open_bc is not None else 0.0
+
+    def zone_masses(self) -> list[dict]:
+        """Per-zone cumulative mass in/out [kg/m in 2D]."""
+        if self.open_bc is None:
+            return []
+        return [{"name": z.name, "kind": "inlet" if z.is_inlet else "outlet",
+                 "mass_in_kg": float(self.open_bc.mass_in[i]), "mass_out_kg": float(self.open_bc.mass_out[i])}
+                for i, z in enumerate(self.open_bc.zones)]
 
     def run(self) -> RunStats:
         """Step to t_end, writing every scheduled output; raises :class:`SimulationUnstable`."""
@@ -173,7 +222,9 @@ class Simulation:
             "c0_ms": c.c0,
             "mass_initial_kg": self.mass_initial_kg,
             "mass_final_kg": p.fluid_mass(),
-            "mass_in_kg": 0.0,
-            "mass_out_kg": 0.0,
+            "mass_in_kg": self.mass_in_kg,
+            "mass_out_kg": self.mass_out_kg,
+            "particles_buffer": p.count(KIND_BUFFER),
+            "zones": self.zone_masses(),
             **s.extra,
         }

@@ -50,13 +50,15 @@ def error_of(source, **kw) -> str:
 
 def test_builtin_cases_load_and_validate():
     cases = builtin_cases()
-    assert {"hydrostatic", "dambreak-dry", "dambreak-stoker", "dambreak-wetbed"} <= set(cases)
+    assert {"hydrostatic", "dambreak-dry", "dambreak-stoker", "dambreak-wetbed", "channel-flow", "jet-tank",
+            "inflow-wetbed", "dambreak-inflow"} <= set(cases)
     for name, (path, desc) in cases.items():
         assert path.is_file() and desc and "\n" not in desc
         assert path.read_text().startswith("#"), f"{name}: header comment citing the source"
         cfg = load_case_config(name)
         assert cfg.case.name == name and cfg.case.description == desc and cfg.case.source
-        assert cfg.dim == 2 and cfg.physics.gravity == [0.0, -9.81]
+        # channel-flow is a closed conduit without gravity (no hydrostatic gradient)
+        assert cfg.dim == 2 and cfg.physics.gravity == ([0.0, 0.0] if name == "channel-flow" else [0.0, -9.81])
         assert resolve_case_source(name) == path
 
 
@@ -106,6 +108,10 @@ def test_round_trip(tmp_path):
         expected = cfg.model_dump()
         for j, wall in enumerate(expected["wall"]):  # the resolved wall layers are written out
             wall["layers"] = cfg.wall_layers(j)
+        for i, zone in enumerate(expected["open_boundary"]):  # and the zones' layers and inlet tracers
+            zone["layers"] = cfg.zone_layers(i)
+            if zone["kind"] == "inlet":
+                zone["tracer"] = cfg.zone_tracer(i)
         assert back.model_dump() == expected and config_to_toml(back) == config_to_toml(cfg)
     cfg = load_case_config(tmp_path / "dambreak-dry.toml")
     assert tomllib.loads(config_to_toml(cfg))["wall"][0]["layers"] == 3
@@ -133,7 +139,7 @@ def test_segment_normal_normalised_and_checked(base):
         (["time.output_interval=2.0"], "time.output_interval: 2 s is longer than time.t_end=1 s"),
         (["time.output_times=[0.5, 1.5]"], "time.output_times[1]: 1.5 s is not in (0, t_end=1]"),
         (["physics.alpha=-1"], "physics.alpha: must be >= 0, got -1"),
-        (["fluid.0.shape=circle"], "fluid[0].shape: unknown shape 'circle' (expected one of 'box', 'polygon')"),
+        (["fluid.0.shape=circle"], "fluid[0].shape: unknown shape 'circle' (allowed: box, polygon)"),
         (["wall.0.layers=9"], "wall[0]: its 9 particle layers (0.18 m thick) reach outside the domain"),
         (["newsection.key=1"], "newsection: unknown field"),
         (['gauge=[{kind = "surface", name = "a", x = 0.2}, {kind = "surface", name = "a", x = 5.0}]'],

@@ -3,21 +3,29 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from floodsph.case import geometry as geo
 from floodsph.config.errors import CaseConfigError
-from floodsph.config.schema import CaseConfig, FluidBox, WallBox
-from floodsph.particles import KIND_FLUID, KIND_WALL, ParticleSet
+from floodsph.config.schema import (CaseConfig, DensityHydrostatic, DensityImposed, DensityPressure, FluidBox,
+                                    WallBox, opening_strips)
+from floodsph.particles import KIND_BUFFER, KIND_FLUID, KIND_WALL, ParticleSet
 from floodsph.physics.constants import PhysicsConstants, smoothing_length, sound_speed
+from floodsph.physics.zones import (DENSITY_EXTRAPOLATED, DENSITY_HYDROSTATIC, DENSITY_IMPOSED, VELOCITY_EXTRAPOLATED,
+                                    VELOCITY_IMPOSED, OpenBoundaryZone)
+
+#: spare particle slots allocated beyond the initial count when the case has open boundaries
+#: (fraction of the initial count); the solver grows the arrays further if inflow needs more
+CAPACITY_HEADROOM = 0.25
 
 
 @dataclass
 class Case:
-    """A case ready to run: its config, initial particles, constants, domain box [m] and the largest
-    initial water depth ``depth_max`` [m] (used for the automatic sound speed)."""
+    """A case ready to run: its config, initial particles, constants, domain box [m], the largest
+    initial water depth ``depth_max`` [m] (used for the automatic sound speed) and the resolved
+    open-boundary ``zones`` (index = the particles' ``zone`` value)."""
 
     config: CaseConfig
     particles: ParticleSet
@@ -25,6 +33,7 @@ class Case:
     domain_min: np.ndarray
     domain_max: np.ndarray
     depth_max: float
+    zones: list[OpenBoundaryZone] = field(default_factory=list)
 
 
 def fluid_positions(cfg: CaseConfig, i: int) -> np.ndarray:
@@ -39,7 +48,8 @@ def wall_positions(cfg: CaseConfig, j: int) -> np.ndarray:
     """Particle positions [m] of wall ``j`` (before removing points shared with other walls)."""
     w, dx, layers = cfg.wall[j], cfg.particles.dx, cfg.wall_layers(j)
     if isinstance(w, WallBox):
-        return geo.box_wall(w.min, w.max, dx, layers, w.open_top)
+        pos = geo.box_wall(w.min, w.max, dx, layers, w.open_top)
+        return geo.cut_openings(pos, opening_strips(cfg, j), layers * dx, dx)
     return geo.segment_wall(w.start, w.end, w.normal, dx, layers)
 
 
@@ -56,11 +66,62 @@ def _in_wall(cfg: CaseConfig, j: int, pos: np.ndarray) -> np.ndarray:
     w, dx = cfg.wall[j], cfg.particles.dx
     band = cfg.wall_layers(j) * dx
     if isinstance(w, WallBox):
-        return geo.in_box_wall_band(pos, w.min, w.max, band, w.open_top, dx)
+        return geo.in_box_wall_band(pos, w.min, w.max, band, w.open_top, dx, openings=opening_strips(cfg, j))
     return geo.in_segment_band(pos, w.start, w.end, w.normal, band, dx)
 
 
-def _check(cfg: CaseConfig, fluids: list[np.ndarray], walls: list[np.ndarray]) -> None:
+def zone_geometry(cfg: CaseConfig, i: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, int, float]:
+    """(origin, tangent, normal, length [m], layers, width [m]) of open boundary ``i``."""
+    o = cfg.open_boundary[i]
+    origin, end = np.asarray(o.start, float), np.asarray(o.end, float)
+    length = float(np.linalg.norm(end - origin))
+    layers = cfg.zone_layers(i)
+    return origin, (end - origin) / length, np.asarray(o.normal, float), length, layers, layers * cfg.particles.dx
+
+
+def buffer_positions(cfg: CaseConfig, i: int) -> np.ndarray:
+    """Initial buffer particle positions [m] of open boundary ``i``: origin + (i+½)(length/n_t)·tangent
+    − (k+½)·dx·normal, n_t = max(1, round(length/dx)), k < layers."""
+    origin, tangent, normal, length, layers, _ = zone_geometry(cfg, i)
+    return geo.segment_lattice(origin, tangent, normal, length, cfg.particles.dx, layers)
+
+
+def _in_buffer(cfg: CaseConfig, i: int, pos: np.ndarray) -> np.ndarray:
+    """Mask of points strictly inside the buffer band of open boundary ``i`` (tolerance 1e-6·dx)."""
+    origin, tangent, normal, length, _, width = zone_geometry(cfg, i)
+    return geo.in_band_behind(pos, origin, tangent, normal, length, width, cfg.particles.dx)
+
+
+def resolve_zone(cfg: CaseConfig, i: int, B: float) -> OpenBoundaryZone:
+    """The solver's view of open boundary ``i`` (velocity table, density mode and value), given the
+    Tait stiffness ``B`` [Pa] of the run (for a pressure condition)."""
+    o, ph, dim = cfg.open_boundary[i], cfg.physics, cfg.dim
+    origin, tangent, normal, length, layers, width = zone_geometry(cfg, i)
+    rows = o.velocity_rows()
+    if rows is None:
+        vmode, table = VELOCITY_EXTRAPOLATED, np.zeros((1, 1 + dim))
+    else:
+        vmode, table = VELOCITY_IMPOSED, np.asarray(rows, float)
+    dens, value, level = o.density, ph.rho0, 0.0
+    if isinstance(dens, DensityImposed):
+        dmode, value = DENSITY_IMPOSED, float(dens.value if dens.value is not None else ph.rho0)
+    elif isinstance(dens, DensityPressure):
+        if dens.value <= -B:
+            raise CaseConfigError([(f"open_boundary[{i}].density.value", f"{dens.value:g} Pa is not above -B = "
+                                    f"{-B:g} Pa (the Tait EOS has no density for it)")])
+        dmode, value = DENSITY_IMPOSED, ph.rho0 * (1.0 + dens.value / B) ** (1.0 / ph.gamma)
+    elif isinstance(dens, DensityHydrostatic):
+        dmode, level = DENSITY_HYDROSTATIC, float(dens.water_level)
+    else:
+        dmode = DENSITY_EXTRAPOLATED
+    return OpenBoundaryZone(index=i, name=o.name, is_inlet=o.kind == "inlet", origin=origin, tangent=tangent,
+                            normal=normal, length=length, layers=layers, width=width, tracer=cfg.zone_tracer(i),
+                            velocity_mode=vmode, velocity_table=table, density_mode=dmode,
+                            density_value=float(value), water_level=level)
+
+
+def _check(cfg: CaseConfig, fluids: list[np.ndarray], walls: list[np.ndarray],
+           buffers: list[np.ndarray] = ()) -> None:
     """Geometry checks on the generated particles; all problems raised as one CaseConfigError."""
     lo, hi, dx = cfg.domain.min, cfg.domain.max, cfg.particles.dx
     tol, problems = geo.TOL * dx, []
@@ -80,31 +141,52 @@ def _check(cfg: CaseConfig, fluids: list[np.ndarray], walls: list[np.ndarray]) -
         if not geo.inside_box(pos, lo, hi, tol).all():
             problems.append((f"wall[{j}]", f"has particles outside the domain {dom}; the domain must include "
                              f"the {cfg.wall_layers(j)} wall layers"))
+    for i, pos in enumerate(buffers):
+        p = f"open_boundary[{i}]"
+        if not geo.inside_box(pos, lo, hi, tol).all():
+            problems.append((p, f"has buffer particles outside the domain {dom}"))
+        for k, fpos in enumerate(fluids):
+            if _in_region(cfg, k, pos).any() or _in_buffer(cfg, i, fpos).any():
+                problems.append((p, f"buffer overlaps fluid[{k}]"))
+        for j, wpos in enumerate(walls):
+            if _in_wall(cfg, j, pos).any() or _in_buffer(cfg, i, wpos).any():
+                problems.append((p, f"buffer overlaps wall[{j}]"))
+        for k in range(i):
+            if _in_buffer(cfg, k, pos).any() or _in_buffer(cfg, i, buffers[k]).any():
+                problems.append((p, f"buffer overlaps open_boundary[{k}]"))
     if problems:
         raise CaseConfigError(problems)
 
 
 def build_case(cfg: CaseConfig) -> Case:
-    """Generate and check the particles of ``cfg`` and resolve the physics constants.
+    """Generate and check the particles of ``cfg`` and resolve the physics constants and open boundaries.
 
     Fluid blocks come first (in file order), then the wall particles (duplicates shared by
-    overlapping walls removed). Every particle has mass ρ0·dx^dim; walls start at rest, with the hydrostatic density of the
-    water column nearest to them (ρ0 where there is none).
+    overlapping walls removed, openings cut out), then the buffer particles of each open boundary
+    (zone by zone, ``zone`` = its index, tracer 0). Every particle has mass ρ0·dx^dim; walls start
+    at rest, with the hydrostatic density of the water column nearest to them (ρ0 where there is
+    none). Buffer particles start with the zone's imposed velocity at t = 0 (zero if extrapolated)
+    and its imposed density (extrapolated: hydrostatic under the water level above the zone's
+    midpoint, ρ0 if there is no water there). The automatic sound speed counts the largest imposed
+    open-boundary speed as an expected speed. With open boundaries the arrays get
+    ``CAPACITY_HEADROOM`` (25 %) spare slots for inflow; without, capacity = particle count.
     """
     dim, dx, ph = cfg.dim, cfg.particles.dx, cfg.physics
     fluids = [fluid_positions(cfg, i) for i in range(len(cfg.fluid))]
     walls = [wall_positions(cfg, j) for j in range(len(cfg.wall))]
-    _check(cfg, fluids, walls)
+    buffers = [buffer_positions(cfg, i) for i in range(len(cfg.open_boundary))]
+    _check(cfg, fluids, walls, buffers)
 
     fluid_pos = np.concatenate(fluids)
     z = fluid_pos[:, -1]
     depth_max = float(z.max() - z.min() + dx)
     gravity = tuple(float(c) for c in ph.gravity)
     g = math.sqrt(sum(c * c for c in gravity))
-    c0 = ph.c0 if ph.c0 is not None else sound_speed(ph.coef_sound, g, depth_max, ph.speed_max)
+    c0 = ph.c0 if ph.c0 is not None else sound_speed(ph.coef_sound, g, depth_max, cfg.speed_max())
     h = smoothing_length(dx, dim, ph.coef_h)
     const = PhysicsConstants(dim, dx, h, ph.rho0, ph.gamma, c0, ph.alpha, gravity,
                              ph.density_diffusion, ph.delta, cfg.time.cfl)
+    zones = [resolve_zone(cfg, i, const.B) for i in range(len(cfg.open_boundary))]
 
     rho_f, vel_f, level_f = [], [], []
     for f, pos in zip(cfg.fluid, fluids):
@@ -116,24 +198,48 @@ def build_case(cfg: CaseConfig) -> Case:
             rho_f.append(np.full(len(pos), ph.rho0))
             level_f.append(np.full(len(pos), -np.inf))
         vel_f.append(np.tile(np.asarray(f.velocity, float), (len(pos), 1)))
+    fluid_level = np.concatenate(level_f)
+
+    def hydrostatic_or_rho0(pos: np.ndarray, level: np.ndarray) -> np.ndarray:
+        """Hydrostatic density below ``level`` (per point; NaN = no water), ρ0 elsewhere."""
+        rho = np.full(len(pos), ph.rho0)
+        wet = np.isfinite(level) & (pos[:, -1] < level)
+        rho[wet] = geo.hydrostatic_density(pos[wet, -1], level[wet], ph.rho0, -gravity[-1], const.B, ph.gamma)
+        return rho
 
     wall_pos = np.concatenate(walls) if walls else np.zeros((0, dim))
     wall_pos = wall_pos[geo.unique_points(wall_pos, dx)]
     # walls start in equilibrium with the water beside/above them (less start-up sloshing):
     # hydrostatic density under the level of the nearest fluid column within the wall thickness
     reach = max((cfg.wall_layers(j) for j in range(len(cfg.wall))), default=0) + 1
-    level_w = geo.water_level_above(wall_pos, fluid_pos, np.concatenate(level_f), dx, reach)
-    rho_w = np.full(len(wall_pos), ph.rho0)
-    wet = np.isfinite(level_w) & (wall_pos[:, -1] < level_w)
-    rho_w[wet] = geo.hydrostatic_density(wall_pos[wet, -1], level_w[wet], ph.rho0, -gravity[-1], const.B, ph.gamma)
-    nf, nw = len(fluid_pos), len(wall_pos)
+    rho_w = hydrostatic_or_rho0(wall_pos, geo.water_level_above(wall_pos, fluid_pos, fluid_level, dx, reach))
+
+    rho_b, vel_b = [], []
+    for zone, pos in zip(zones, buffers):
+        vel_b.append(np.tile(zone.velocity_at(0.0), (len(pos), 1)))
+        if zone.density_mode == DENSITY_IMPOSED:
+            rho_b.append(np.full(len(pos), zone.density_value))
+        elif zone.density_mode == DENSITY_HYDROSTATIC:
+            rho_b.append(hydrostatic_or_rho0(pos, np.full(len(pos), zone.water_level)))
+        else:  # extrapolated: start in equilibrium with the water over the zone
+            mid = (zone.origin + 0.5 * zone.length * zone.tangent)[None, :]
+            level = geo.water_level_above(mid, fluid_pos, fluid_level, dx, zone.layers + 1)
+            rho_b.append(hydrostatic_or_rho0(pos, np.full(len(pos), level[0])))
+    buffer_pos = np.concatenate(buffers) if buffers else np.zeros((0, dim))
+    zone_b = np.concatenate([np.full(len(pos), i, np.int16) for i, pos in enumerate(buffers)] + [np.zeros(0, np.int16)])
+
+    nf, nw, nb = len(fluid_pos), len(wall_pos), len(buffer_pos)
+    n = nf + nw + nb
     particles = ParticleSet.from_arrays(
-        pos=np.concatenate([fluid_pos, wall_pos]),
-        kind=np.concatenate([np.full(nf, KIND_FLUID, np.int8), np.full(nw, KIND_WALL, np.int8)]),
-        mass=np.full(nf + nw, ph.rho0 * dx**dim),
-        rho=np.concatenate(rho_f + [rho_w]),
-        vel=np.concatenate(vel_f + [np.zeros((nw, dim))]),
-        capacity=nf + nw,
+        pos=np.concatenate([fluid_pos, wall_pos, buffer_pos]),
+        kind=np.concatenate([np.full(nf, KIND_FLUID, np.int8), np.full(nw, KIND_WALL, np.int8),
+                             np.full(nb, KIND_BUFFER, np.int8)]),
+        mass=np.full(n, ph.rho0 * dx**dim),
+        rho=np.concatenate(rho_f + [rho_w] + rho_b),
+        vel=np.concatenate(vel_f + [np.zeros((nw, dim))] + vel_b),
+        capacity=n + math.ceil(CAPACITY_HEADROOM * n) if zones else n,
+        tracer=np.zeros(n, np.int16),
+        zone=np.concatenate([np.full(nf + nw, -1, np.int16), zone_b]),
     )
     return Case(cfg, particles, const, np.asarray(cfg.domain.min, float), np.asarray(cfg.domain.max, float),
-                depth_max)
+                depth_max, zones)

@@ -73,14 +73,58 @@ def inside_box(pos: np.ndarray, lo, hi, tol: float = 0.0) -> np.ndarray:
     return np.all((pos >= lo - tol) & (pos <= hi + tol), axis=1)
 
 
-def in_box_wall_band(pos: np.ndarray, lo, hi, band: float, open_top: bool, dx: float) -> np.ndarray:
-    """Mask of points in the solid band (thickness ``band`` [m]) of a box wall of interior [lo, hi]."""
+def in_opening(pos: np.ndarray, start, end, outward, band: float, dx: float) -> np.ndarray:
+    """Mask of points cut out by a wall opening: projection onto the line start–end strictly inside
+    (start, end) and within ``band`` [m] behind it, on the side of the unit ``outward`` normal."""
+    start, end, outward = (np.asarray(x, float) for x in (start, end, outward))
+    length = np.linalg.norm(end - start)
+    tol = TOL * dx
+    rel = pos - start
+    s = rel @ ((end - start) / length)
+    d = rel @ outward
+    return (s > tol) & (s < length - tol) & (d > tol) & (d <= band + tol)
+
+
+def in_box_wall_band(pos: np.ndarray, lo, hi, band: float, open_top: bool, dx: float,
+                     openings=()) -> np.ndarray:
+    """Mask of points in the solid band (thickness ``band`` [m]) of a box wall of interior [lo, hi];
+    ``openings`` are (start, end, outward normal) segments on its sides where the band is cut out."""
     tol = TOL * dx
     outer_hi = np.asarray(hi, float) + band
     if open_top:
         outer_hi[-1] = hi[-1]
     outer = inside_box(pos, np.asarray(lo, float) - band, outer_hi, tol)
-    return outer & ~inside_box(pos, lo, hi, tol)
+    mask = outer & ~inside_box(pos, lo, hi, tol)
+    for start, end, outward in openings:
+        mask &= ~in_opening(pos, start, end, outward, band, dx)
+    return mask
+
+
+def cut_openings(pos: np.ndarray, openings, band: float, dx: float) -> np.ndarray:
+    """Wall particles ``pos`` [m] without those inside any opening (see :func:`in_opening`)."""
+    keep = np.ones(len(pos), bool)
+    for start, end, outward in openings:
+        keep &= ~in_opening(pos, start, end, outward, band, dx)
+    return pos[keep]
+
+
+def segment_lattice(origin, tangent, normal, length: float, dx: float, layers: int) -> np.ndarray:
+    """Points origin + (i + ½)·(length/n)·tangent − (k + ½)·dx·normal [m] for i < n = max(1, round(length/dx)),
+    k < layers (layer by layer): the buffer lattice of an open boundary."""
+    origin, tangent, normal = (np.asarray(x, float) for x in (origin, tangent, normal))
+    n = max(1, int(np.rint(length / dx)))
+    along = origin + ((np.arange(n) + 0.5) * (length / n))[:, None] * tangent
+    return np.concatenate([along - (k + 0.5) * dx * normal for k in range(layers)])
+
+
+def in_band_behind(pos: np.ndarray, origin, tangent, normal, length: float, width: float, dx: float) -> np.ndarray:
+    """Mask of points strictly inside the band behind a segment (shrunk by 1e-6·dx):
+    0 < (x − origin)·tangent < length and −width < (x − origin)·normal < 0."""
+    origin, tangent, normal = (np.asarray(x, float) for x in (origin, tangent, normal))
+    tol = TOL * dx
+    rel = pos - origin
+    s, d = rel @ tangent, rel @ normal
+    return (s > tol) & (s < length - tol) & (d < -tol) & (d > -width + tol)
 
 
 def in_segment_band(pos: np.ndarray, start, end, normal, band: float, dx: float) -> np.ndarray:

@@ -151,12 +151,15 @@ def _translate(err: dict[str, Any]) -> list[tuple[str, str]]:
         allowed = sorted(owner.model_fields) if owner else []
         return [(path, "unknown field" + (f" (allowed: {', '.join(allowed)})" if allowed else ""))]
     if typ == "missing":
-        return [(path, "required field is missing")]
+        field = owner.model_fields.get(loc[-1]) if owner and loc and isinstance(loc[-1], str) else None
+        extra = field.json_schema_extra if field is not None and isinstance(field.json_schema_extra, dict) else {}
+        return [(path, str(extra.get("missing", "required field is missing")))]
     if typ in ("union_tag_invalid", "union_tag_not_found"):
         disc = ctx.get("discriminator", "").strip("'")
-        tags = ctx.get("expected_tags") or ", ".join(repr(_tag_of(m)) for m in cands)
-        got = f"unknown {disc} {ctx['tag']!r}" if typ == "union_tag_invalid" else f"{disc} is missing"
-        return [(format_path([*loc, disc]), f"{got} (expected one of {tags})")]
+        tags = [t for t in (_tag_of(m) for m in cands) if t is not None]
+        allowed = ", ".join(tags) if tags else str(ctx.get("expected_tags", "")).replace("'", "")
+        got = f"unknown {disc} {ctx['tag']!r}" if typ == "union_tag_invalid" else "required field is missing"
+        return [(format_path([*loc, disc]), f"{got} (allowed: {allowed})")]
     if typ == "literal_error":
         return [(path, f"expected {ctx.get('expected')}, got {_show(inp)}")]
     kind = typ.split("_")[0]
@@ -227,6 +230,8 @@ def _toml_value(v: Any) -> str:
         return json.dumps(v, ensure_ascii=False)
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, dict):  # an inline table (keys are bare identifiers in the schema)
+        return "{" + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + "}"
     raise TypeError(f"cannot write {type(v).__name__} to TOML")
 
 
@@ -238,6 +243,16 @@ def config_to_toml(cfg: CaseConfig) -> str:
     data = cfg.model_dump(mode="python", exclude_none=True)
     for j, wall in enumerate(data["wall"]):
         wall["layers"] = cfg.wall_layers(j)
+        if not wall.get("openings", True):
+            del wall["openings"]
+    for i, zone in enumerate(data.get("open_boundary", [])):  # resolved layers and inlet tracer, model order
+        zone["layers"] = cfg.zone_layers(i)
+        if zone["kind"] == "inlet":
+            zone["tracer"] = cfg.zone_tracer(i)
+        order = [k for k in type(cfg.open_boundary[i]).model_fields if k in zone]
+        data["open_boundary"][i] = {k: zone[k] for k in order}
+    if not data.get("open_boundary", True):
+        del data["open_boundary"]
     for entry in data["fluid"] + data["wall"] + data["gauge"]:  # discriminator first, shared fields last
         tag = "shape" if "shape" in entry else "kind"
         keys = [tag] + [k for k in entry if k not in (tag, *_LAST)] + [k for k in _LAST if k in entry]

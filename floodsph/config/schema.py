@@ -168,6 +168,44 @@ class FluidPolygon(_Fluid):
             max(p[0] for p in self.vertices), max(p[1] for p in self.vertices)]
 
 
+class Opening(_Model):
+    """An opening of a box wall: a segment on one side of the box (2D)."""
+
+    start: Vec = Field(description="First end point in m, on a side of the box (within 1e-9 m).")
+    end: Vec = Field(description="Second end point in m, on the same side.")
+
+    @model_validator(mode="after")
+    def _length(self) -> "Opening":
+        if len(self.start) != len(self.end):
+            raise CaseConfigError([("end", f"has {len(self.end)} components but start has {len(self.start)}")])
+        if self.start == self.end:
+            raise CaseConfigError([("end", "equals start (zero-length opening)")])
+        return self
+
+
+#: tolerance [m] of "an opening lies on a side of the box"
+OPENING_TOL = 1e-9
+
+
+def box_side_of(w: "WallBox", o: Opening) -> tuple[int, int] | None:
+    """The side (axis, 0 = min face / 1 = max face) of box wall ``w`` that opening ``o`` lies on, or None.
+
+    2D only: both end points on the face line (within OPENING_TOL) and within the face's extent;
+    the top face counts only for a closed box.
+    """
+    if len(w.min) != 2 or len(o.start) != 2:
+        return None
+    for axis in range(2):
+        other = 1 - axis
+        for face, level in ((0, w.min[axis]), (1, w.max[axis])):
+            if axis == 1 and face == 1 and w.open_top:
+                continue
+            if all(abs(p[axis] - level) <= OPENING_TOL for p in (o.start, o.end)) and all(
+                    w.min[other] - OPENING_TOL <= p[other] <= w.max[other] + OPENING_TOL for p in (o.start, o.end)):
+                return axis, face
+    return None
+
+
 class _Wall(_Model):
     layers: int | None = Field(
         None, ge=1, description="Number of particle layers behind the wall surface (default ceil(2h/dx), "
@@ -182,10 +220,27 @@ class WallBox(_Wall):
     min: Vec = Field(description="Lower corner of the tank interior in m.")
     max: Vec = Field(description="Upper corner of the tank interior in m.")
     open_top: bool = Field(True, description="No lid: walls on the bottom and sides only (default true).")
+    openings: list[Opening] = Field(
+        default_factory=list,
+        description="Segments on the box's bottom, sides or (closed) top where the wall band is left out, "
+        "e.g. the slot of an [[open_boundary]] (default []); 2D only.",
+    )
 
     @model_validator(mode="after")
     def _extent(self) -> "WallBox":
         _check_max_gt_min(self.min, self.max)
+        if self.openings and len(self.min) != 2:
+            raise CaseConfigError([("openings", "openings need a 2D box (3D is not supported yet)")])
+        for k, o in enumerate(self.openings):
+            if len(o.start) != len(self.min) or len(o.end) != len(self.min):
+                raise CaseConfigError([(f"openings[{k}]", f"start and end must have {len(self.min)} components "
+                                        "like min and max")])
+            if box_side_of(self, o) is None:
+                raise CaseConfigError([(f"openings[{k}]", f"{_fmt(o.start)}–{_fmt(o.end)} does not lie on a side "
+                                        f"of the box {_fmt(self.min)}–{_fmt(self.max)}"
+                                        + (" (the open top has no wall to open)" if self.open_top and all(
+                                            abs(q[-1] - self.max[-1]) <= OPENING_TOL for q in (o.start, o.end))
+                                           else ""))])
         return self
 
 
@@ -243,6 +298,188 @@ class PointGauge(_Model):
         return v
 
 
+class VelocityImposed(_Model):
+    """Open-boundary velocity ``mode = "imposed"``: a constant ``value`` or a time series ``table``."""
+
+    mode: Literal["imposed"] = Field(description='"imposed".')
+    value: Vec | None = Field(None, description="Constant velocity [vx, vz] in m/s (give value or table).")
+    table: list[list[float]] | None = Field(
+        None, min_length=1, description="Time series [[t, vx, vz], ...]: t in s (strictly increasing), v in m/s; "
+        "linear in between, held constant outside (give value or table).",
+    )
+
+    @model_validator(mode="after")
+    def _one_of(self) -> "VelocityImposed":
+        if (self.value is None) == (self.table is None):
+            which = "both" if self.value is not None else "neither"
+            raise CaseConfigError([("", f'mode "imposed" needs exactly one of value (constant) and table '
+                                    f"(time series); {which} given")])
+        if self.table is not None:
+            width = len(self.table[0])
+            for i, row in enumerate(self.table):
+                if len(row) not in (3, 4) or len(row) != width:
+                    raise CaseConfigError([(f"table[{i}]", f"expected a row [t, vx, vz] (time in s, velocity in "
+                                            f"m/s: 1 + one component per axis), got {len(row)} values")])
+                if i and not row[0] > self.table[i - 1][0]:
+                    raise CaseConfigError([(f"table[{i}]", f"t = {row[0]:g} s is not after the previous row's "
+                                            f"t = {self.table[i - 1][0]:g} s (times must increase strictly)")])
+        return self
+
+    def rows(self) -> list[list[float]]:
+        """The velocity as table rows [t, vx, vz] (a constant value is one row at t = 0)."""
+        return [list(r) for r in self.table] if self.table is not None else [[0.0, *self.value]]
+
+
+class VelocityFlowRate(_Model):
+    """Open-boundary velocity ``mode = "flow_rate"``: a uniform velocity carrying a given discharge."""
+
+    mode: Literal["flow_rate"] = Field(description='"flow_rate".')
+    q: float = Field(gt=0, description="Discharge through the segment in m²/s (per metre of out-of-plane width, "
+                     "> 0): speed = q / (length · |direction·normal|), so that q = |v·normal| · length.")
+    direction: Vec = Field(description="Direction of the velocity (required: a flow rate needs a velocity "
+                           "direction; normalised on load, not parallel to the boundary).",
+                           json_schema_extra={"missing": 'required for mode "flow_rate": a flow rate needs a '
+                                              "velocity direction, e.g. the zone's normal"})
+
+    @model_validator(mode="after")
+    def _direction(self) -> "VelocityFlowRate":
+        ln = math.sqrt(sum(c * c for c in self.direction))
+        if ln == 0:
+            raise CaseConfigError([("direction", "is the zero vector: a flow rate needs a velocity direction")])
+        self.direction = [c / ln for c in self.direction]
+        return self
+
+
+class VelocityExtrapolated(_Model):
+    """Open-boundary velocity ``mode = "extrapolated"``: from the fluid at the mirrored ghost node."""
+
+    mode: Literal["extrapolated"] = Field(description='"extrapolated".')
+
+
+class DensityImposed(_Model):
+    """Open-boundary density ``mode = "imposed"``: a constant density."""
+
+    mode: Literal["imposed"] = Field(description='"imposed".')
+    value: float | None = Field(None, gt=0, description="Density in kg/m³ (> 0; default physics.rho0, "
+                                "filled in on load).")
+
+
+class DensityHydrostatic(_Model):
+    """Open-boundary density ``mode = "hydrostatic"``: ρ0(1 + ρ0 g (z_s − z)/B)^(1/γ) below a water level."""
+
+    mode: Literal["hydrostatic"] = Field(description='"hydrostatic".')
+    water_level: float = Field(description="Water level z_s in m (required); ρ0 above it.")
+
+
+class DensityPressure(_Model):
+    """Open-boundary density ``mode = "pressure"``: a constant pressure, converted by the inverse Tait EOS."""
+
+    mode: Literal["pressure"] = Field(description='"pressure".')
+    value: float = Field(description="Pressure in Pa (required); density ρ0(1 + P/B)^(1/γ) with the run's "
+                         "B = c0² ρ0/γ (P > −B).")
+
+
+class DensityExtrapolated(_Model):
+    """Open-boundary density ``mode = "extrapolated"``: from the fluid at the mirrored ghost node."""
+
+    mode: Literal["extrapolated"] = Field(description='"extrapolated".')
+
+
+VelocityBC = Annotated[Union[VelocityImposed, VelocityFlowRate, VelocityExtrapolated], Field(discriminator="mode")]
+DensityBC = Annotated[Union[DensityImposed, DensityHydrostatic, DensityPressure, DensityExtrapolated],
+                      Field(discriminator="mode")]
+
+
+class OpenBoundary(_Model):
+    """[[open_boundary]]: an inlet or outlet (after Tafuni et al. 2018; 2D): a segment with a buffer of
+    particle layers behind it, on the side opposite to ``normal``.
+
+    Buffer particles carry the imposed or extrapolated velocity and density; inlet particles
+    become fluid (with the inlet's tracer) when they cross the segment, fluid entering an outlet
+    buffer leaves the run.
+    """
+
+    name: str = Field(pattern=GAUGE_NAME_PATTERN, description="Unique zone name (letters, digits, _ . + -).")
+    kind: Literal["inlet", "outlet"] = Field(description='"inlet" or "outlet".')
+    start: Vec = Field(description="First end point of the boundary segment in m.")
+    end: Vec = Field(description="Second end point in m (≠ start).")
+    normal: Vec = Field(description="Unit normal into the fluid, perpendicular to end − start (within 1e-6 "
+                        "relative); normalised on load.")
+    layers: int | None = Field(
+        None, ge=1, description="Buffer layers behind the segment (default ceil(2h/dx); layers·dx must be >= the "
+        "kernel support 2h).",
+    )
+    tracer: int | None = Field(
+        None, ge=1, le=32767, description="Tag (1–32767) of the particles entering through an inlet (default "
+        "1 + the inlet's index among the inlets); outlets tag nothing (0).",
+    )
+    velocity: VelocityBC | None = Field(
+        None, description='Velocity condition, a table with mode "imposed" (value [m/s] or table [[t s, vx, vz]]), '
+        '"flow_rate" (q [m²/s], direction) or "extrapolated" (required for an inlet; outlet default '
+        '{mode = "extrapolated"}).',
+    )
+    density: DensityBC | None = Field(
+        None, description='Density condition, a table with mode "imposed" (value [kg/m³], default ρ0), '
+        '"hydrostatic" (water_level [m]), "pressure" (value [Pa]) or "extrapolated" (required for an outlet; '
+        'inlet default {mode = "extrapolated"}).',
+    )
+
+    @model_validator(mode="after")
+    def _geometry(self) -> "OpenBoundary":
+        if len(self.end) != len(self.start) or len(self.normal) != len(self.start):
+            raise CaseConfigError([("", "start, end and normal must have the same number of components")])
+        t = [b - a for a, b in zip(self.start, self.end)]
+        lt, ln = math.sqrt(sum(c * c for c in t)), math.sqrt(sum(c * c for c in self.normal))
+        problems = []
+        if lt == 0:
+            problems.append(("end", "equals start (zero-length segment)"))
+        if ln == 0:
+            problems.append(("normal", "is the zero vector"))
+        elif lt and abs(sum(a * b for a, b in zip(t, self.normal))) > 1e-6 * lt * ln:
+            problems.append(("normal", f"{_fmt(self.normal)} is not perpendicular to end - start = {_fmt(t)}"))
+        if self.kind == "inlet" and self.velocity is None:
+            problems.append(("velocity", 'required for an inlet (e.g. {mode = "imposed", value = [0.0, 1.0]})'))
+        if self.kind == "outlet" and self.density is None:
+            problems.append(("density", 'required for an outlet (e.g. {mode = "pressure", value = 1500.0} or '
+                             '{mode = "imposed"})'))
+        if self.kind == "outlet" and self.tracer is not None:
+            problems.append(("tracer", "outlets tag no particles: give a tracer to inlets only"))
+        if problems:
+            raise CaseConfigError(problems)
+        self.normal = [c / ln for c in self.normal]
+        if self.velocity is None:
+            self.velocity = VelocityExtrapolated(mode="extrapolated")
+        if self.density is None:
+            self.density = DensityExtrapolated(mode="extrapolated")
+        return self
+
+    @property
+    def length(self) -> float:
+        """Segment length [m]."""
+        return math.sqrt(sum((b - a) ** 2 for a, b in zip(self.start, self.end)))
+
+    @property
+    def midpoint(self) -> list[float]:
+        """Segment midpoint [m]."""
+        return [(a + b) / 2 for a, b in zip(self.start, self.end)]
+
+    def velocity_rows(self) -> list[list[float]] | None:
+        """Imposed velocity as rows [t s, vx, vz m/s] (flow rate resolved), None if extrapolated."""
+        v = self.velocity
+        if isinstance(v, VelocityImposed):
+            return v.rows()
+        if isinstance(v, VelocityFlowRate):
+            dn = abs(sum(a * b for a, b in zip(v.direction, self.normal)))
+            speed = v.q / (self.length * dn)
+            return [[0.0, *(speed * c for c in v.direction)]]
+        return None
+
+    def max_imposed_speed(self) -> float:
+        """Largest imposed speed [m/s] (0 if the velocity is extrapolated)."""
+        rows = self.velocity_rows() or []
+        return max((math.sqrt(sum(c * c for c in r[1:])) for r in rows), default=0.0)
+
+
 class Output(_Model):
     """[output]: what is written."""
 
@@ -267,6 +504,8 @@ class CaseConfig(_Model):
     time: Time = Field(description="[time] section (required).")
     fluid: list[FluidBlock] = Field(min_length=1, description="[[fluid]] blocks (at least one).")
     wall: list[Wall] = Field(default_factory=list, description="[[wall]] entries (default none).")
+    open_boundary: list[OpenBoundary] = Field(
+        default_factory=list, description="[[open_boundary]] inlets and outlets (default none; 2D only).")
     gauge: list[Gauge] = Field(default_factory=list, description="[[gauge]] entries (default none).")
     output: Output = Field(default_factory=Output, description="[output] section (defaults apply).")
 
@@ -285,6 +524,26 @@ class CaseConfig(_Model):
         layers = self.wall[j].layers
         return layers if layers is not None else math.ceil(2 * self.h / self.particles.dx - 1e-9)
 
+    def zone_layers(self, i: int) -> int:
+        """Resolved number of buffer layers of open boundary ``i`` (default ceil(2h/dx))."""
+        layers = self.open_boundary[i].layers
+        return layers if layers is not None else math.ceil(2 * self.h / self.particles.dx - 1e-9)
+
+    def zone_tracer(self, i: int) -> int:
+        """Resolved tracer tag of open boundary ``i``: its own, else 1 + its index among the inlets;
+        0 for an outlet."""
+        ob = self.open_boundary[i]
+        if ob.kind == "outlet":
+            return 0
+        if ob.tracer is not None:
+            return ob.tracer
+        return 1 + sum(1 for o in self.open_boundary[:i] if o.kind == "inlet")
+
+    def speed_max(self) -> float:
+        """Largest expected speed [m/s] for the automatic c0: physics.speed_max and every imposed
+        open-boundary speed."""
+        return max([self.physics.speed_max] + [o.max_imposed_speed() for o in self.open_boundary])
+
     @model_validator(mode="after")
     def _cross_checks(self) -> "CaseConfig":
         d = self.dim
@@ -293,6 +552,9 @@ class CaseConfig(_Model):
         for f in self.fluid:
             if f.velocity is None:
                 f.velocity = [0.0] * d
+        for o in self.open_boundary:
+            if isinstance(o.density, DensityImposed) and o.density.value is None:
+                o.density.value = self.physics.rho0
         problems = _problems(self)
         if problems:
             raise CaseConfigError(problems)
@@ -335,8 +597,11 @@ def _problems(cfg: CaseConfig) -> list[tuple[str, str]]:
 
     need("physics.gravity", cfg.physics.gravity)
     g = math.sqrt(sum(c * c for c in cfg.physics.gravity))
-    if cfg.physics.c0 is None and g == 0 and cfg.physics.speed_max == 0:
-        out.append(("physics.c0", "the automatic sound speed is 0 (no gravity, speed_max = 0): set c0 or speed_max"))
+    zone_problems = _open_boundary_problems(cfg)
+    out += zone_problems
+    if cfg.physics.c0 is None and g == 0 and not zone_problems and cfg.speed_max() == 0:
+        out.append(("physics.c0", "the automatic sound speed is 0 (no gravity, speed_max = 0 and no imposed "
+                    "inflow): set c0 or speed_max"))
     for i, f in enumerate(cfg.fluid):
         p = f"fluid[{i}]"
         ok = need(f"{p}.velocity", f.velocity)
@@ -372,3 +637,119 @@ def _problems(cfg: CaseConfig) -> list[tuple[str, str]]:
         elif need(f"{p}.position", gg.position) and _outside(gg.position, gg.position, dom):
             out.append((f"{p}.position", f"{_fmt(gg.position)} is outside the domain {domain_txt}"))
     return out
+
+
+def _in_wall_band(cfg: CaseConfig, j: int, p: list[float]) -> bool:
+    """Whether point ``p`` [m] lies in the solid band of wall ``j`` (openings excluded)."""
+    import numpy as np
+
+    from floodsph.case import geometry as geo  # imported here: the schema module itself needs no numpy
+
+    w, dx = cfg.wall[j], cfg.particles.dx
+    band = cfg.wall_layers(j) * dx
+    pos = np.asarray([p], float)
+    if isinstance(w, WallBox):
+        return bool(geo.in_box_wall_band(pos, w.min, w.max, band, w.open_top, dx,
+                                         openings=opening_strips(cfg, j))[0])
+    return bool(geo.in_segment_band(pos, w.start, w.end, w.normal, band, dx)[0])
+
+
+def opening_strips(cfg: CaseConfig, j: int) -> list[tuple[list[float], list[float], list[float]]]:
+    """Openings of box wall ``j`` as (start, end, outward normal of the side) [m]."""
+    w = cfg.wall[j]
+    out = []
+    for o in getattr(w, "openings", []):
+        side = box_side_of(w, o)
+        if side is None:
+            continue
+        axis, face = side
+        n = [0.0] * len(w.min)
+        n[axis] = 1.0 if face else -1.0
+        out.append((list(o.start), list(o.end), n))
+    return out
+
+
+def _open_boundary_problems(cfg: CaseConfig) -> list[tuple[str, str]]:
+    """Checks of the [[open_boundary]] entries that need the rest of the case."""
+    d, dom, dx, out = cfg.dim, cfg.domain, cfg.particles.dx, []
+    domain_txt = f"{_fmt(dom.min)}–{_fmt(dom.max)}"
+    names: dict[str, int] = {}
+    for i, o in enumerate(cfg.open_boundary):
+        p = f"open_boundary[{i}]"
+        if o.name in names:
+            out.append((f"{p}.name", f"duplicate name {o.name!r} (also open_boundary[{names[o.name]}])"))
+        names.setdefault(o.name, i)
+        if d != 2:
+            out.append((p, f"open boundaries need a 2D domain (this one is {d}D; 3D is not supported yet)"))
+            continue
+        if len(o.start) != d:
+            out.append((f"{p}.start", f"expected {d} components (one per axis of the {d}D domain), got {len(o.start)}"))
+            continue
+        vel = o.velocity
+        if isinstance(vel, VelocityImposed):
+            if vel.value is not None and len(vel.value) != d:
+                out.append((f"{p}.velocity.value", f"expected {d} components (one per axis), got {len(vel.value)}"))
+                continue
+            if vel.table is not None and len(vel.table[0]) != d + 1:
+                out.append((f"{p}.velocity.table[0]", f"expected a row [t, vx, vz] of {d + 1} values, "
+                            f"got {len(vel.table[0])}"))
+                continue
+        if isinstance(vel, VelocityFlowRate):
+            if len(vel.direction) != d:
+                out.append((f"{p}.velocity.direction", f"expected {d} components (one per axis), "
+                            f"got {len(vel.direction)}"))
+                continue
+            if abs(sum(a * b for a, b in zip(vel.direction, o.normal))) < 1e-6:
+                out.append((f"{p}.velocity.direction", f"{_fmt(vel.direction)} is parallel to the boundary: "
+                            "no flow would cross it"))
+                continue
+        layers = cfg.zone_layers(i)
+        if layers * dx < 2 * cfg.h - 1e-9 * dx:
+            need = math.ceil(2 * cfg.h / dx - 1e-9)
+            out.append((f"{p}.layers", f"{layers} × dx = {layers * dx:g} m is thinner than the kernel support "
+                        f"2h = {2 * cfg.h:g} m: use at least {need} layers"))
+            continue
+        width = layers * dx
+        n, mid = o.normal, o.midpoint
+        front = [m + 0.5 * dx * c for m, c in zip(mid, n)]
+        corners = [[a - width * c for a, c in zip(q, n)] for q in (o.start, o.end)]
+        why = _fluid_space_miss(cfg, front)
+        if why:
+            out.append((f"{p}.normal", f"points out of the domain: the point {_fmt(front)} just in front of the "
+                        f"boundary (midpoint + dx/2·normal) is {why}; the normal must point into the fluid"))
+            continue
+        lo = [min(c[k] for c in corners + [o.start, o.end]) for k in range(d)]
+        hi = [max(c[k] for c in corners + [o.start, o.end]) for k in range(d)]
+        if (miss := _outside(lo, hi, dom, "buffer band ")):
+            out.append((p, f"its buffer band ({layers} layers, {width:g} m behind the boundary) reaches outside the "
+                        f"domain {domain_txt} ({miss}); the domain must include the buffer"))
+        rows = o.velocity_rows()
+        if o.kind == "inlet" and rows:
+            for r in rows:
+                vn = sum(a * b for a, b in zip(r[1:], o.normal))
+                if vn < -1e-12:
+                    out.append((f"{p}.velocity", f"{_fmt(r[1:])} m/s (t = {r[0]:g} s) points out of the fluid "
+                                f"(v·normal = {vn:g} m/s): an inlet's velocity must not leave the fluid"))
+                    break
+    return out
+
+
+def _fluid_space_miss(cfg: CaseConfig, q: list[float]) -> str | None:
+    """Why the point ``q`` [m] is not in the fluid space of the case, or None: it must be in the
+    domain box, outside every wall band and, if there are box walls, inside one box's interior."""
+    dom, tol = cfg.domain, 1e-6 * cfg.particles.dx
+    if _outside(q, q, dom):
+        return f"outside the domain {_fmt(dom.min)}–{_fmt(dom.max)}"
+    for j in range(len(cfg.wall)):
+        if _in_wall_band(cfg, j, q):
+            return f"inside wall[{j}]"
+    boxes = [w for w in cfg.wall if isinstance(w, WallBox)]
+    if boxes:
+        def interior(w: WallBox) -> bool:
+            top = dom.max[-1] if w.open_top else w.max[-1]
+            his = list(w.max[:-1]) + [top]
+            return all(a + tol < c < b - tol for a, c, b in zip(w.min, q, his))
+        if not any(interior(w) for w in boxes):
+            return "outside the tank interior of every box wall"
+    return None
+

@@ -1,4 +1,4 @@
-"""RateEvaluator: binds the resolved constants to the compiled pair loop (variant chosen once)."""
+"""RateEvaluator: binds the resolved constants to the compiled pair loop (variants chosen once)."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ from .constants import PhysicsConstants
 from .eos import update_pressure
 from .kernels import kernel_tuple
 from .rhs import particle_rates, time_step_limits
-from .terms import DENSITY_DIFFUSION_PSI
+from .terms import DENSITY_DIFFUSION_MODE
 
 
 class RateEvaluator:
@@ -16,7 +16,7 @@ class RateEvaluator:
         c = constants
         self.constants = c
         self.kern = kernel_tuple(c.dim, c.h)
-        self.psi = DENSITY_DIFFUSION_PSI[c.density_diffusion]
+        self.ddt_mode = DENSITY_DIFFUSION_MODE[c.density_diffusion]
         self.ddt_coef = c.delta * 2.0 * c.h * c.c0 if c.density_diffusion != "none" else 0.0
         self.psi_params = (c.rho0, c.rho0 * c.g / c.B, 1.0 / c.gamma)
         self.gravity = tuple(float(g) for g in c.gravity)
@@ -30,7 +30,7 @@ class RateEvaluator:
         particle_rates(
             pos, vel, rho, particles.mass, particles.kind, work.prr, work.sound, n,
             cell_list.cell_start, origin, inv_cell, nx, n1, n2,
-            self.kern, c.alpha, c.eta2, self.ddt_coef, self.psi, self.psi_params, self.gravity,
+            self.kern, c.alpha, c.eta2, self.ddt_coef, self.ddt_mode, self.psi_params, self.gravity,
             work.acc, work.drho, work.visc_max,
         )
 

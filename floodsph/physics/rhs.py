@@ -14,6 +14,7 @@ from numba import njit, prange
 
 from ..particles import KIND_FLUID, KIND_WALL
 from .kernels import wendland_f
+from .terms import DDT_FOURTAKAS, DDT_MOLTENI, DDT_NONE, psi_fourtakas, psi_molteni
 
 
 @njit(inline="always", cache=True)
@@ -26,7 +27,7 @@ def _cell_coord(x: float, origin: float, inv_cell: float, n: int) -> int:
 def particle_rates(
     pos, vel, rho, mass, kind, prr, sound, n,
     cell_start, origin, inv_cell, nx, n1, n2,
-    kern, alpha_visc, eta2, ddt_coef, psi, psi_params, gravity,
+    kern, alpha_visc, eta2, ddt_coef, ddt_mode, psi_params, gravity,
     acc, drho, visc_max,
 ):
     """Rates of change of every live particle.
@@ -37,7 +38,7 @@ def particle_rates(
     δ-SPH:               D_a = δ 2h c0 Σ_b ψ_ab (r_ba·∇_a W_ab)/(r² + η²) m_b/ρ_b
 
     Wall particles get only dρ/dt (from non-wall neighbours, dynamic boundary condition); buffer
-    particles get nothing (their state is imposed). ``visc_max[a]`` = max_b |h v_ab·r_ab/(r²+η²)|
+    particles get nothing (their state is imposed). ``ddt_mode`` selects the δ-SPH ψ_ab (terms.py). ``visc_max[a]`` = max_b |h v_ab·r_ab/(r²+η²)|
     for fluid particles (the viscous/CFL time-step term). ``kern`` = (h, 1/h, α_d, −5α_d/h²).
     """
     dim = len(gravity)
@@ -105,9 +106,13 @@ def particle_rates(
                         ax0 += coef * d0
                         ax1 += coef * d1
                         ax2 += coef * d2
-                        if kb == KIND_FLUID:
-                            dz = d2 if dim == 3 else d1
-                            psi_ab = psi(rho_a, rho_b, dz, rho0, hydro_coef, inv_gamma)
+                        if ddt_mode != DDT_NONE and kb == KIND_FLUID:
+                            # loop-invariant branch: LLVM unswitches it, the "none" loop has no δ-SPH
+                            if ddt_mode == DDT_MOLTENI:
+                                psi_ab = psi_molteni(rho_a, rho_b)
+                            else:
+                                dz = d2 if dim == 3 else d1
+                                psi_ab = psi_fourtakas(rho_a, rho_b, dz, rho0, hydro_coef, inv_gamma)
                             # r_ba·∇_a W = −F r²
                             ddt_a += psi_ab * (-fab * r2) / (r2 + eta2) * (mb / rho_b)
         if ka == KIND_FLUID:

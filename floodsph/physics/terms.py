@@ -1,7 +1,7 @@
-"""Density-diffusion variants ψ_ab of the δ-SPH term (METHOD.md); each is a separate compiled rhs.
+"""Density-diffusion variants ψ_ab of the δ-SPH term (METHOD.md), selected by an integer mode.
 
-The rhs receives one of these functions as an argument, so Numba compiles a specialised pair loop
-per variant (the "none" variant's contribution folds away at compile time).
+The mode is a loop-invariant argument of the pair loop (a function-typed argument would give one
+specialised loop per variant too, but Numba cannot cache such compilations across processes).
 """
 
 from __future__ import annotations
@@ -9,14 +9,13 @@ from __future__ import annotations
 from numba import njit
 
 
-@njit(inline="always", cache=True)
-def psi_none(rho_a: float, rho_b: float, dz_ab: float, rho0: float, hydro_coef: float, inv_gamma: float) -> float:
-    """No density diffusion (the study's configuration)."""
-    return 0.0
+DDT_NONE = 0  #: no density diffusion (the study's configuration)
+DDT_MOLTENI = 1
+DDT_FOURTAKAS = 2
 
 
 @njit(inline="always", cache=True)
-def psi_molteni(rho_a: float, rho_b: float, dz_ab: float, rho0: float, hydro_coef: float, inv_gamma: float) -> float:
+def psi_molteni(rho_a: float, rho_b: float) -> float:
     """Molteni & Colagrossi (2009): ψ_ab = ρ_b − ρ_a [kg/m³]."""
     return rho_b - rho_a
 
@@ -35,4 +34,4 @@ def psi_fourtakas(rho_a: float, rho_b: float, dz_ab: float, rho0: float, hydro_c
     return rho_b - rho_a - rho0 * series
 
 
-DENSITY_DIFFUSION_PSI = {"none": psi_none, "molteni": psi_molteni, "fourtakas": psi_fourtakas}
+DENSITY_DIFFUSION_MODE = {"none": DDT_NONE, "molteni": DDT_MOLTENI, "fourtakas": DDT_FOURTAKAS}

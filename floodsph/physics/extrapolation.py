@@ -1,0 +1,358 @@
+"""Extrapolated quantities of open-boundary buffer particles (METHOD.md, "Open boundaries").
+
+For a buffer particle p of a zone whose velocity and/or density mode is "extrapolated", the
+particle is mirrored through the boundary line into the fluid, ``x_g = x_p + 2 s n`` with
+``s = −(x_p − o)·n ≥ 0`` its distance behind the boundary (o the zone origin, n the unit inward
+normal). At the ghost node x_g the first-order corrected SPH system (Tafuni et al. 2018)
+
+    A = Σ_j V_j [[W,    x_jg W,    z_jg W   ],
+                 [∂_x W, x_jg ∂_x W, z_jg ∂_x W],
+                 [∂_z W, x_jg ∂_z W, z_jg ∂_z W]],     b_f = Σ_j V_j f_j [W, ∂_x W, ∂_z W]
+
+is solved for (f_g, ∂_x f_g, ∂_z f_g) over the FLUID neighbours j of x_g (|x_j − x_g| < 2h,
+V_j = m_j/ρ_j, x_jg = x_j − x_g), and the buffer particle gets the Taylor value
+``f_p = f_g + ∇f_g·(x_p − x_g)``. One matrix serves every extrapolated scalar (ρ, v_x, v_z).
+
+Sign conventions
+----------------
+* ``x_jg = x_j − x_g`` (neighbour minus ghost node), as in METHOD.md.
+* The kernel gradient is taken with respect to the ghost node: ∇W = ∇_g W(x_g − x_j)
+  = F (x_g − x_j) = −F x_jg, with F = ``wendland_f`` (< 0). The same ∇W is used in A and b, so a
+  linear field f_j = f_g + ∇f·x_jg is reproduced exactly (b = A (f_g, ∇f)) whatever the particle
+  arrangement, as long as A is regular. With this convention A ≈ identity (after scaling) deep
+  inside a regular lattice, because Σ V_j W ≈ 1 and −Σ V_j F x_jg x_jg^T ≈ I.
+* 2D only: the second position column is the vertical z. (The 3D 4×4 version is not written;
+  :class:`BufferExtrapolator` refuses a 3D particle set.)
+
+Conditioning
+------------
+The system is assembled non-dimensionally: lengths divided by h (ξ_jg = x_jg/h) and gradients
+multiplied by h (h ∇W), i.e. Â = diag(1, h, h) · A · diag(1, 1/h, 1/h), whose entries are
+O(1) (Â ≈ I in the bulk). The unknowns are then (f_g, h ∂_x f_g, h ∂_z f_g). In 2D the scaling
+leaves the determinant unchanged (det Â = det A, h² · h⁻²), but the O(1) entries make a fixed
+threshold ``det_min`` meaningful for every resolution. The first-order solution is used when
+``|det Â| ≥ det_min`` and the ghost node has at least ``n_shepard_min`` fluid neighbours;
+otherwise the Shepard (zero-order) value Σ V_j f_j W_j / Σ V_j W_j; with no fluid neighbour the
+previous value is kept.
+
+Measured |det Â| (Wendland C2, h = √2 dx, square lattice of spacing dx; "jitter j" = each
+particle moved by U(−j, j)·dx per axis, ranges over several seeds; z_s = free surface, half a
+spacing above the top row; the boundary line is half a spacing below the bottom row):
+
+* (a) deep inside a regular lattice: 0.99–1.01 (on a site or between sites); jitter 0.2:
+  0.70–1.28; jitter 0.3: 0.58–1.43.
+* (b) node at depth d below a flat free surface (deep fluid below): d = 2h: 0.997–1.006;
+  1.5h: 0.996–1.005 (jitter 0.3: 0.64–1.34); 1h: 0.80–0.81 (jitter 0.3: 0.53–1.03);
+  0.75h: 0.60; 0.5h: 0.34–0.35 (jitter 0.3: 0.18–0.49); 0.35h: 0.20; 0.25h: 0.13.
+* (c) 1 or 2 neighbours: 0 (rank ≤ 2; round-off ≤ 1e-17); 3 neighbours: 1.0e-2–1.7e-2;
+  4: 2e-2–6e-2; 5: 3e-2–9e-2; 6: 4e-2–1.4e-1.
+* Open-boundary geometry: the first buffer layer's ghost node lies 0.5 dx = 0.35h inside the
+  fluid, so its support is cut by the boundary line exactly as a node 0.35h below a free surface:
+  |det Â| = 0.21 (jitter 0.3: 0.088–0.35) even in deep fluid; 2nd layer (1.06h): 0.85; 3rd
+  (1.77h): 0.999. Ghost of the first layer next to a side wall (quarter support): 0.04
+  (jitter 0.3: 0.015–0.15).
+* Degenerate supports: a one-row-thick layer: 0 on a regular row, ≤ 1.6e-2 with jitter 0.3;
+  a ghost 0.35h above the surface of a two-row layer (support holds only its tail): 2e-3
+  (≤ 8.6e-3 with jitter 0.3).
+
+Choice. |det Â| cannot tell "half the support is empty because of the free surface" from "half
+the support is empty because of the boundary line" — the two give the same determinant — and
+every first-layer ghost node is in the second situation. A threshold that sends nodes ≤ 0.5h
+below a free surface to Shepard (≈ 0.4) would therefore send every first-layer buffer particle
+to Shepard too, losing the exactness of the first-order path where it matters most. The default
+``det_min = 0.02`` keeps (a), nodes at any depth ≥ 0.25h below a surface and all first-layer
+ghost nodes (≥ 0.088 even at jitter 0.3, a 4× margin) on the first-order path, and falls back to
+Shepard when the support is degenerate: a one-row layer, a node above the surface that sees only
+the tail of the kernel, or ≤ 3 neighbours. ``n_shepard_min = 6`` additionally requires a handful
+of neighbours (a full 2h support holds ~25; 6 lattice neighbours give |det Â| ≥ 0.035 anyway).
+Pass ``det_min≈0.4`` to BufferExtrapolator for the stricter rule (nodes < ~0.6h from any cut of
+the support, the first buffer layer included, become Shepard).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from ..particles import KIND_BUFFER, KIND_FLUID
+from .kernels import wendland_f, wendland_w
+from .zones import DENSITY_EXTRAPOLATED, VELOCITY_EXTRAPOLATED
+
+METHOD_NONE = 0  #: no fluid neighbour (or not an extrapolating buffer particle): value kept
+METHOD_SHEPARD = 1  #: zero-order Shepard value
+METHOD_FIRST_ORDER = 2  #: first-order corrected (3×3) solution
+
+DEFAULT_DET_MIN = 0.02
+DEFAULT_N_SHEPARD_MIN = 6
+
+
+@njit(inline="always", cache=True)
+def _cell_coord(x: float, origin: float, inv_cell: float, n: int) -> int:
+    i = int(math.floor((x - origin) * inv_cell))
+    return 0 if i < 0 else (n - 1 if i >= n else i)
+
+
+@njit(parallel=True, fastmath=True, cache=True)
+def extrapolate_buffer(
+    pos, vel, rho, mass, kind, zone, n,
+    cell_start, origin, inv_cell, nx, n1, n2,
+    kern, zone_origin, zone_normal, zone_vel_mode, zone_rho_mode,
+    det_min, n_shepard_min, method_used,
+):
+    """Set ρ and/or v of the extrapolating buffer particles in place (2D only).
+
+    Arguments
+    ---------
+    pos, vel : (capacity, 2) float64 — positions [m] (columns x, z) and velocities [m/s];
+        ``vel`` rows of extrapolating buffer particles are overwritten.
+    rho, mass : (capacity,) float64 — density [kg/m³] (buffer entries overwritten) and mass.
+    kind : int8 kind codes; zone : int16 zone index (−1: none); n : number of live particles.
+    cell_start, origin, inv_cell, nx, n1, n2 : the sorted cell list (``CellList.cell_start`` and
+        ``CellGrid.as_tuple()``); the particles must have been sorted with it.
+    kern : (h, 1/h, α_d, −5α_d/h²) from ``kernel_tuple(2, h)``.
+    zone_origin, zone_normal : (n_zones, 2) — a point of each boundary line and its unit normal
+        pointing into the fluid. zone_vel_mode, zone_rho_mode : (n_zones,) int modes from
+        ``zones`` (VELOCITY_EXTRAPOLATED / DENSITY_EXTRAPOLATED select what is written).
+    det_min : threshold on |det Â| of the non-dimensional matrix for the first-order path.
+    n_shepard_min : minimum number of fluid neighbours for the first-order path.
+    method_used : (≥ n,) int8 output — 0 kept/not extrapolated, 1 Shepard, 2 first order.
+    """
+    h = kern[0]
+    inv_h = kern[1]
+    alpha_d = kern[2]
+    fac_grad = kern[3]
+    support2 = 4.0 * h * h
+    n_zones = zone_vel_mode.shape[0]
+    for p in prange(n):
+        method_used[p] = 0
+        if kind[p] != KIND_BUFFER:
+            continue
+        zp = zone[p]
+        if zp < 0 or zp >= n_zones:
+            continue
+        do_vel = zone_vel_mode[zp] == VELOCITY_EXTRAPOLATED
+        do_rho = zone_rho_mode[zp] == DENSITY_EXTRAPOLATED
+        if not (do_vel or do_rho):
+            continue
+        nrm0 = zone_normal[zp, 0]
+        nrm1 = zone_normal[zp, 1]
+        s = -((pos[p, 0] - zone_origin[zp, 0]) * nrm0 + (pos[p, 1] - zone_origin[zp, 1]) * nrm1)
+        if s < 0.0:
+            s = 0.0  # already across the line: use the particle position itself
+        xg0 = pos[p, 0] + 2.0 * s * nrm0
+        xg1 = pos[p, 1] + 2.0 * s * nrm1
+        # non-dimensional matrix Â (row-major a_rc) and right-hand sides (ρ, v_x, v_z)
+        a00 = 0.0
+        a01 = 0.0
+        a02 = 0.0
+        a10 = 0.0
+        a11 = 0.0
+        a12 = 0.0
+        a20 = 0.0
+        a21 = 0.0
+        a22 = 0.0
+        br0 = 0.0
+        br1 = 0.0
+        br2 = 0.0
+        bu0 = 0.0
+        bu1 = 0.0
+        bu2 = 0.0
+        bw0 = 0.0
+        bw1 = 0.0
+        bw2 = 0.0
+        n_nb = 0
+        i0 = _cell_coord(xg0, origin[0], inv_cell, nx)
+        i1 = _cell_coord(xg1, origin[1], inv_cell, n1)
+        lo0 = max(i0 - 1, 0)
+        hi0 = min(i0 + 1, nx - 1)
+        for j1 in range(max(i1 - 1, 0), min(i1 + 1, n1 - 1) + 1):
+            row = j1 * nx
+            for j in range(cell_start[row + lo0], cell_start[row + hi0 + 1]):
+                if kind[j] != KIND_FLUID:
+                    continue
+                d0 = pos[j, 0] - xg0  # x_jg
+                d1 = pos[j, 1] - xg1  # z_jg
+                r2 = d0 * d0 + d1 * d1
+                if r2 >= support2:
+                    continue
+                n_nb += 1
+                vj = mass[j] / rho[j]
+                w = vj * wendland_w(r2, inv_h, alpha_d)
+                # h ∇_g W = h F (x_g − x_j) = −h F x_jg, times V_j
+                fh = -vj * wendland_f(r2, inv_h, fac_grad) * h
+                gx = fh * d0
+                gz = fh * d1
+                xi = d0 * inv_h
+                zi = d1 * inv_h
+                a00 += w
+                a01 += xi * w
+                a02 += zi * w
+                a10 += gx
+                a11 += xi * gx
+                a12 += zi * gx
+                a20 += gz
+                a21 += xi * gz
+                a22 += zi * gz
+                if do_rho:
+                    f = rho[j]
+                    br0 += f * w
+                    br1 += f * gx
+                    br2 += f * gz
+                if do_vel:
+                    f = vel[j, 0]
+                    bu0 += f * w
+                    bu1 += f * gx
+                    bu2 += f * gz
+                    f = vel[j, 1]
+                    bw0 += f * w
+                    bw1 += f * gx
+                    bw2 += f * gz
+        if n_nb == 0:
+            continue
+        # cofactors (inverse = adjugate / det)
+        c00 = a11 * a22 - a12 * a21
+        c01 = a12 * a20 - a10 * a22
+        c02 = a10 * a21 - a11 * a20
+        det = a00 * c00 + a01 * c01 + a02 * c02
+        if abs(det) >= det_min and n_nb >= n_shepard_min:
+            c10 = a02 * a21 - a01 * a22
+            c11 = a00 * a22 - a02 * a20
+            c12 = a01 * a20 - a00 * a21
+            c20 = a01 * a12 - a02 * a11
+            c21 = a02 * a10 - a00 * a12
+            c22 = a00 * a11 - a01 * a10
+            inv_det = 1.0 / det
+            # (x_p − x_g)/h
+            e0 = (pos[p, 0] - xg0) * inv_h
+            e1 = (pos[p, 1] - xg1) * inv_h
+            # f_p = f_g + (h∇f)·(x_p − x_g)/h, with (f_g, h∂x f, h∂z f) = Â⁻¹ b, Â⁻¹ = Cᵀ/det
+            if do_rho:
+                fg = (c00 * br0 + c10 * br1 + c20 * br2) * inv_det
+                fx = (c01 * br0 + c11 * br1 + c21 * br2) * inv_det
+                fz = (c02 * br0 + c12 * br1 + c22 * br2) * inv_det
+                rho[p] = fg + fx * e0 + fz * e1
+            if do_vel:
+                fg = (c00 * bu0 + c10 * bu1 + c20 * bu2) * inv_det
+                fx = (c01 * bu0 + c11 * bu1 + c21 * bu2) * inv_det
+                fz = (c02 * bu0 + c12 * bu1 + c22 * bu2) * inv_det
+                vel[p, 0] = fg + fx * e0 + fz * e1
+                fg = (c00 * bw0 + c10 * bw1 + c20 * bw2) * inv_det
+                fx = (c01 * bw0 + c11 * bw1 + c21 * bw2) * inv_det
+                fz = (c02 * bw0 + c12 * bw1 + c22 * bw2) * inv_det
+                vel[p, 1] = fg + fx * e0 + fz * e1
+            method_used[p] = 2
+        elif a00 > 0.0:
+            inv_s = 1.0 / a00
+            if do_rho:
+                rho[p] = br0 * inv_s
+            if do_vel:
+                vel[p, 0] = bu0 * inv_s
+                vel[p, 1] = bw0 * inv_s
+            method_used[p] = 1
+
+
+@njit(parallel=True, fastmath=True, cache=True)
+def ghost_determinants(pos, mass, rho, kind, n, xg, cell_start, origin, inv_cell, nx, n1, n2, kern, det, n_nb):
+    """Diagnostic: |det Â| and the fluid-neighbour count at arbitrary nodes ``xg`` (m, 2) (2D).
+
+    Same assembly as :func:`extrapolate_buffer` (used to choose ``det_min``).
+    """
+    h = kern[0]
+    inv_h = kern[1]
+    alpha_d = kern[2]
+    fac_grad = kern[3]
+    support2 = 4.0 * h * h
+    for g in prange(xg.shape[0]):
+        a00 = 0.0
+        a01 = 0.0
+        a02 = 0.0
+        a10 = 0.0
+        a11 = 0.0
+        a12 = 0.0
+        a20 = 0.0
+        a21 = 0.0
+        a22 = 0.0
+        cnt = 0
+        i0 = _cell_coord(xg[g, 0], origin[0], inv_cell, nx)
+        i1 = _cell_coord(xg[g, 1], origin[1], inv_cell, n1)
+        lo0 = max(i0 - 1, 0)
+        hi0 = min(i0 + 1, nx - 1)
+        for j1 in range(max(i1 - 1, 0), min(i1 + 1, n1 - 1) + 1):
+            row = j1 * nx
+            for j in range(cell_start[row + lo0], cell_start[row + hi0 + 1]):
+                if kind[j] != KIND_FLUID:
+                    continue
+                d0 = pos[j, 0] - xg[g, 0]
+                d1 = pos[j, 1] - xg[g, 1]
+                r2 = d0 * d0 + d1 * d1
+                if r2 >= support2:
+                    continue
+                cnt += 1
+                vj = mass[j] / rho[j]
+                w = vj * wendland_w(r2, inv_h, alpha_d)
+                fh = -vj * wendland_f(r2, inv_h, fac_grad) * h
+                gx = fh * d0
+                gz = fh * d1
+                xi = d0 * inv_h
+                zi = d1 * inv_h
+                a00 += w
+                a01 += xi * w
+                a02 += zi * w
+                a10 += gx
+                a11 += xi * gx
+                a12 += zi * gx
+                a20 += gz
+                a21 += xi * gz
+                a22 += zi * gz
+        d = a00 * (a11 * a22 - a12 * a21) + a01 * (a12 * a20 - a10 * a22) + a02 * (a10 * a21 - a11 * a20)
+        det[g] = abs(d)
+        n_nb[g] = cnt
+
+
+class BufferExtrapolator:
+    """Sets the extrapolated density/velocity of open-boundary buffer particles (2D).
+
+    ``kern`` is ``kernel_tuple(2, h)``. ``det_min`` is the threshold on |det Â| of the
+    non-dimensional 3×3 matrix (Â ≈ I in the bulk) below which the Shepard value is used;
+    ``n_shepard_min`` the minimum number of fluid neighbours of the ghost node for the
+    first-order path. See the module docstring for the measured determinants behind the defaults.
+    After :meth:`apply`, ``method_used[:n]`` holds 0 (kept / not extrapolated), 1 (Shepard) or
+    2 (first order) per particle.
+    """
+
+    def __init__(self, kern, det_min: float = DEFAULT_DET_MIN, n_shepard_min: int = DEFAULT_N_SHEPARD_MIN):
+        self.kern = tuple(float(k) for k in kern)
+        self.det_min = float(det_min)
+        self.n_shepard_min = int(n_shepard_min)
+        self.method_used = np.zeros(0, dtype=np.int8)
+
+    def apply(self, particles, cell_list, zone_arrays) -> np.ndarray:
+        """Extrapolate in place; ``particles`` must be sorted by ``cell_list``.
+
+        ``zone_arrays`` is the dict of :func:`floodsph.physics.zones.pack_zones` (keys ``origin``,
+        ``normal``, ``velocity_mode``, ``density_mode`` are used). Returns ``method_used[:n]``.
+        Pressure is not touched (recompute it from the EOS afterwards).
+        """
+        if particles.dim != 2:
+            raise NotImplementedError("buffer extrapolation is implemented for 2D only (3×3 system)")
+        n = particles.n
+        if self.method_used.size < particles.capacity:
+            self.method_used = np.zeros(particles.capacity, dtype=np.int8)
+        nz = len(zone_arrays["velocity_mode"])
+        if nz == 0 or n == 0:
+            self.method_used[:n] = 0
+            return self.method_used[:n]
+        origin, inv_cell, nx, n1, n2 = cell_list.grid.as_tuple()
+        extrapolate_buffer(
+            particles.pos, particles.vel, particles.rho, particles.mass, particles.kind, particles.zone, n,
+            cell_list.cell_start, origin, inv_cell, nx, n1, n2,
+            self.kern,
+            np.ascontiguousarray(zone_arrays["origin"], dtype=np.float64),
+            np.ascontiguousarray(zone_arrays["normal"], dtype=np.float64),
+            np.ascontiguousarray(zone_arrays["velocity_mode"], dtype=np.int64),
+            np.ascontiguousarray(zone_arrays["density_mode"], dtype=np.int64),
+            self.det_min, self.n_shepard_min, self.method_used,
+        )
+        return self.method_used[:n]

@@ -1,0 +1,149 @@
+"""Open boundaries (METHOD.md, after Tafuni et al. 2018): buffer quantities and particle bookkeeping.
+
+Each step: buffer particles get their imposed or extrapolated velocity and density before the
+forces are evaluated; after the step an inlet buffer particle that crossed the boundary becomes
+fluid (tagged with the inlet's tracer) and a new buffer particle appears one buffer width behind
+it, a fluid particle entering a buffer becomes a buffer particle of that zone, and a buffer
+particle leaving the buffer's outer edge is deleted. Everything stays inside the fixed-capacity
+arrays; the mass crossing each zone is accumulated for the mass balance.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+from ..particles import KIND_BUFFER, KIND_DEAD, KIND_FLUID
+from .zones import DENSITY_HYDROSTATIC, DENSITY_IMPOSED, VELOCITY_IMPOSED, OpenBoundaryZone, pack_zones
+
+
+@njit(inline="always", cache=True)
+def _signed_distance(pos, a, origin, normal, zi):
+    """(x_a − origin)·n [m]: > 0 on the fluid side of zone zi's boundary."""
+    d = 0.0
+    for k in range(pos.shape[1]):
+        d += (pos[a, k] - origin[zi, k]) * normal[zi, k]
+    return d
+
+
+@njit(parallel=True, cache=True)
+def set_imposed_quantities(pos, vel, rho, kind, zone, n, zone_vel, vel_mode, rho_mode, rho_value, water_level,
+                           rho0, b_tait, inv_gamma, g):
+    """Imposed velocity (zone_vel[zone] at this time) and density (constant or hydrostatic below the
+    water level z_s: ρ0(1 + ρ0 g (z_s − z)/B)^(1/γ)) of buffer particles."""
+    dim = pos.shape[1]
+    for a in prange(n):
+        if kind[a] != KIND_BUFFER:
+            continue
+        zi = zone[a]
+        if vel_mode[zi] == VELOCITY_IMPOSED:
+            for k in range(dim):
+                vel[a, k] = zone_vel[zi, k]
+        if rho_mode[zi] == DENSITY_IMPOSED:
+            rho[a] = rho_value[zi]
+        elif rho_mode[zi] == DENSITY_HYDROSTATIC:
+            depth = water_level[zi] - pos[a, dim - 1]
+            rho[a] = rho0 * (1.0 + rho0 * g * depth / b_tait) ** inv_gamma if depth > 0.0 else rho0
+
+
+@njit(cache=True)
+def update_buffers(pos, vel, rho, mass, kind, zone, tracer, ident, n, next_id,
+                   origin, tangent, normal, length, width, is_inlet, zone_tracer, mass_in, mass_out):
+    """Convert, create and delete particles at the open boundaries after a step.
+
+    Returns (new live count, next free id, overflow). With no room left for a replacement, an
+    inlet particle is left in its buffer (converted at a later step) and overflow is True, so the
+    caller grows the arrays. ``mass_in[z]`` / ``mass_out[z]`` accumulate the mass [kg/m in 2D]
+    that entered / left the fluid through zone z.
+    """
+    dim = pos.shape[1]
+    n_zones = origin.shape[0]
+    capacity = pos.shape[0]
+    overflow = False
+    m = n
+    for a in range(n):
+        ka = kind[a]
+        if ka == KIND_BUFFER:
+            zi = zone[a]
+            d = _signed_distance(pos, a, origin, normal, zi)
+            if d >= 0.0:
+                # crossed into the fluid: becomes fluid; an inlet refills its buffer behind it
+                if is_inlet[zi]:
+                    if m >= capacity:
+                        overflow = True
+                        continue
+                    for k in range(dim):
+                        pos[m, k] = pos[a, k] - width[zi] * normal[zi, k]
+                        vel[m, k] = vel[a, k]
+                    rho[m] = rho[a]
+                    mass[m] = mass[a]
+                    kind[m] = KIND_BUFFER
+                    zone[m] = zi
+                    tracer[m] = 0
+                    ident[m] = next_id
+                    next_id += 1
+                    m += 1
+                    tracer[a] = zone_tracer[zi]
+                kind[a] = KIND_FLUID
+                zone[a] = -1
+                mass_in[zi] += mass[a]
+            elif d < -width[zi]:
+                kind[a] = KIND_DEAD  # left the buffer's outer edge; compacted at the next sort
+        elif ka == KIND_FLUID:
+            for zi in range(n_zones):
+                d = _signed_distance(pos, a, origin, normal, zi)
+                if d < 0.0 and d >= -width[zi]:
+                    s = 0.0
+                    for k in range(dim):
+                        s += (pos[a, k] - origin[zi, k]) * tangent[zi, k]
+                    if 0.0 <= s <= length[zi]:
+                        kind[a] = KIND_BUFFER
+                        zone[a] = zi
+                        mass_out[zi] += mass[a]
+                        break
+    return m, next_id, overflow
+
+
+class OpenBoundaries:
+    """All open-boundary zones of a run: per-step buffer quantities, bookkeeping and mass balance."""
+
+    def __init__(self, zones: list[OpenBoundaryZone], constants, extrapolator=None):
+        self.zones = list(zones)
+        self.constants = constants
+        self.arrays = pack_zones(self.zones, constants.dim)
+        self.extrapolator = extrapolator
+        self.mass_in = np.zeros(len(self.zones))
+        self.mass_out = np.zeros(len(self.zones))
+        self._has_extrapolated = any(
+            z.velocity_mode != VELOCITY_IMPOSED or z.density_mode not in (DENSITY_IMPOSED, DENSITY_HYDROSTATIC)
+            for z in self.zones
+        )
+
+    def spawn_bound(self, particles) -> int:
+        """Particles one step can create at most: one per inlet buffer particle (counted once, at
+        the start; buffers keep their particle count)."""
+        n = particles.n
+        buf = particles.kind[:n] == KIND_BUFFER
+        return int(np.count_nonzero(self.arrays["is_inlet"][particles.zone[:n][buf]]))
+
+    def assign(self, particles, cell_list, t: float) -> None:
+        """Set buffer velocity and density at time t (imposed, then extrapolated from the fluid)."""
+        c = self.constants
+        a = self.arrays
+        zone_vel = np.array([z.velocity_at(t) for z in self.zones]).reshape(len(self.zones), c.dim)
+        set_imposed_quantities(particles.pos, particles.vel, particles.rho, particles.kind, particles.zone,
+                               particles.n, zone_vel, a["velocity_mode"], a["density_mode"], a["density_value"],
+                               a["water_level"], c.rho0, c.B, 1.0 / c.gamma, c.g)
+        if self._has_extrapolated and self.extrapolator is not None:
+            self.extrapolator.apply(particles, cell_list, a)
+
+    def update(self, particles) -> bool:
+        """Bookkeeping after a step (conversions, creation, deletion); True if it ran out of room."""
+        a = self.arrays
+        p = particles
+        p.n, p.next_id, overflow = update_buffers(p.pos, p.vel, p.rho, p.mass, p.kind, p.zone, p.tracer, p.ident, p.n,
+                                        p.next_id, a["origin"], a["tangent"], a["normal"], a["length"],
+                                        a["width"], a["is_inlet"], a["tracer"], self.mass_in, self.mass_out)
+        p.n = int(p.n)
+        p.next_id = int(p.next_id)
+        return bool(overflow)

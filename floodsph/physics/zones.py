@@ -1,0 +1,88 @@
+"""OpenBoundaryZone: a resolved inlet/outlet (segment, inward normal, buffer, per-quantity modes)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+VELOCITY_IMPOSED = 0  #: velocity from ``velocity_table`` (constant, time series or flow rate)
+VELOCITY_EXTRAPOLATED = 1  #: velocity extrapolated from the fluid at the mirrored ghost node
+
+DENSITY_IMPOSED = 0  #: constant ``density_value`` (ρ0, or from an imposed pressure via the Tait EOS)
+DENSITY_HYDROSTATIC = 1  #: ρ0(1 + ρ0 g (z_s − z)/B)^(1/γ) below ``water_level`` z_s
+DENSITY_EXTRAPOLATED = 2  #: density extrapolated from the fluid at the mirrored ghost node
+
+
+@dataclass(frozen=True)
+class OpenBoundaryZone:
+    """One open boundary, all SI units.
+
+    The boundary is the segment ``origin + s·tangent``, 0 ≤ s ≤ ``length`` [m] (2D; a planar
+    rectangle in 3D later), ``normal`` points into the fluid. Its buffer is the band of
+    ``layers`` particle layers behind it: −``width`` ≤ (x − origin)·normal < 0 with
+    ``width = layers·dx``. ``velocity_table`` has rows (t [s], v_x, v_z [m/s]) interpolated
+    linearly in time and held constant outside its range (one row = constant velocity).
+    """
+
+    index: int
+    name: str
+    is_inlet: bool
+    origin: np.ndarray
+    tangent: np.ndarray
+    normal: np.ndarray
+    length: float
+    layers: int
+    width: float
+    tracer: int
+    velocity_mode: int
+    velocity_table: np.ndarray
+    density_mode: int
+    density_value: float = 1000.0
+    water_level: float = 0.0
+
+    def velocity_at(self, t: float) -> np.ndarray:
+        """Imposed velocity [m/s] at time t (zero vector if the velocity is extrapolated)."""
+        dim = self.origin.size
+        if self.velocity_mode != VELOCITY_IMPOSED:
+            return np.zeros(dim)
+        table = self.velocity_table
+        return np.array([np.interp(t, table[:, 0], table[:, 1 + k]) for k in range(dim)])
+
+    def max_imposed_speed(self) -> float:
+        """Largest imposed speed [m/s] over the table (for the sound speed c0)."""
+        if self.velocity_mode != VELOCITY_IMPOSED:
+            return 0.0
+        return float(np.linalg.norm(self.velocity_table[:, 1:], axis=1).max())
+
+
+def pack_zones(zones: list[OpenBoundaryZone], dim: int) -> dict[str, np.ndarray]:
+    """Zone parameters as arrays for the Numba kernels (index = zone number)."""
+    nz = len(zones)
+    out = {
+        "origin": np.zeros((nz, dim)),
+        "tangent": np.zeros((nz, dim)),
+        "normal": np.zeros((nz, dim)),
+        "length": np.zeros(nz),
+        "width": np.zeros(nz),
+        "is_inlet": np.zeros(nz, dtype=np.bool_),
+        "tracer": np.zeros(nz, dtype=np.int16),
+        "velocity_mode": np.zeros(nz, dtype=np.int64),
+        "density_mode": np.zeros(nz, dtype=np.int64),
+        "density_value": np.zeros(nz),
+        "water_level": np.zeros(nz),
+    }
+    for z in zones:
+        i = z.index
+        out["origin"][i] = z.origin
+        out["tangent"][i] = z.tangent
+        out["normal"][i] = z.normal
+        out["length"][i] = z.length
+        out["width"][i] = z.width
+        out["is_inlet"][i] = z.is_inlet
+        out["tracer"][i] = z.tracer
+        out["velocity_mode"][i] = z.velocity_mode
+        out["density_mode"][i] = z.density_mode
+        out["density_value"][i] = z.density_value
+        out["water_level"][i] = z.water_level
+    return out
