@@ -7,7 +7,7 @@ import pytest
 
 from floodsph.integrate.symplectic import StepWork
 from floodsph.nnps.cell_list import CellGrid, CellList
-from floodsph.particles import KIND_FLUID, KIND_WALL, ParticleSet
+from floodsph.particles import KIND_BUFFER, KIND_FLUID, KIND_WALL, ParticleSet
 from floodsph.physics.constants import PhysicsConstants, smoothing_length
 from floodsph.physics.forces import RateEvaluator
 from floodsph.physics.kernels import kernel_normalisation
@@ -23,6 +23,7 @@ def _random_block(seed=0, dx=0.01, n_side=14):
     wall = np.c_[W.ravel(), Zw.ravel()]
     pos = np.vstack([fluid, wall])
     kind = np.r_[np.full(len(fluid), KIND_FLUID), np.full(len(wall), KIND_WALL)]
+    kind[: n_side] = KIND_BUFFER  # the bottom fluid row acts as an open-boundary buffer
     vel = np.zeros_like(pos)
     vel[: len(fluid)] = rng.normal(0, 0.3, (len(fluid), 2))
     rho = 1000.0 + rng.uniform(-5, 5, len(pos))
@@ -31,7 +32,8 @@ def _random_block(seed=0, dx=0.01, n_side=14):
 
 
 def _brute_rates(ps, c):
-    """Direct evaluation of METHOD.md eqs. (continuity, momentum, Monaghan Π, δ-SPH)."""
+    """Direct evaluation of METHOD.md eqs. (continuity, momentum, Monaghan Π, δ-SPH); buffer
+    particles are neighbours but get no rates of their own."""
     n = ps.n
     x, v, rho, m, kind = ps.pos[:n], ps.vel[:n], ps.rho[:n], ps.mass[:n], ps.kind[:n]
     h = c.h
@@ -43,7 +45,7 @@ def _brute_rates(ps, c):
     drho = np.zeros(n)
     for a in range(n):
         if kind[a] not in (KIND_FLUID, KIND_WALL):
-            continue
+            continue  # buffer: imposed state
         ddt = 0.0
         for b in range(n):
             if b == a or (kind[a] == KIND_WALL and kind[b] == KIND_WALL):
@@ -75,22 +77,23 @@ def _brute_rates(ps, c):
     return acc, drho
 
 
-def _evaluate(ps, c):
+def _evaluate(ps, c, pair_loop="symmetric"):
     grid = CellGrid.covering(ps.pos[: ps.n].min(0), ps.pos[: ps.n].max(0), 2 * c.h * 1.02)
     cl = CellList(grid, ps.capacity)
     cl.sort(ps, ParticleSet.empty(2, ps.capacity))
     w = StepWork(ps.capacity, 2)
-    RateEvaluator(c).evaluate(ps.pos, ps.vel, ps.rho, ps, cl, w)
+    RateEvaluator(c, pair_loop=pair_loop).evaluate(ps.pos, ps.vel, ps.rho, ps, cl, w)
     return w
 
 
+@pytest.mark.parametrize("pair_loop", ["symmetric", "gather"])
 @pytest.mark.parametrize("mode", ["none", "molteni", "fourtakas"])
-def test_pair_loop_matches_direct_evaluation(mode):
+def test_pair_loop_matches_direct_evaluation(mode, pair_loop):
     dx = 0.01
     ps = _random_block(dx=dx)
     c = PhysicsConstants(dim=2, dx=dx, h=smoothing_length(dx, 2, 1.0), rho0=1000.0, gamma=7.0, c0=15.0,
                          alpha=0.1, gravity=(0.0, -9.81), density_diffusion=mode, delta=0.1)
-    w = _evaluate(ps, c)  # sorts ps in place; the reference uses the sorted order too
+    w = _evaluate(ps, c, pair_loop)  # sorts ps in place; the reference uses the sorted order too
     acc_ref, drho_ref = _brute_rates(ps, c)
     n = ps.n
     assert np.allclose(w.acc[:n], acc_ref, rtol=1e-9, atol=1e-9 * np.abs(acc_ref).max())
@@ -108,3 +111,26 @@ def test_fluid_forces_conserve_momentum_without_gravity():
     force = (ps.mass[:n, None] * w.acc[:n]).sum(axis=0)
     scale = (ps.mass[:n, None] * np.abs(w.acc[:n])).sum(axis=0)
     assert np.all(np.abs(force) < 1e-12 * scale)
+
+
+def test_symmetric_and_gather_pair_loops_give_the_same_run():
+    """The optimised (each pair once) and straightforward (gather) paths agree over 100 steps of a
+    dam break to 1e-9 m in position and 1e-6 kg/m³ in density (round-off from summation order)."""
+    from floodsph.case.build import build_case
+    from floodsph.config.load import load_case_config
+    from floodsph.simulation import Simulation
+
+    results = []
+    for pair_loop in ("symmetric", "gather"):
+        case = build_case(load_case_config("dambreak-dry", dx=0.146 / 15, overrides=['physics.density_diffusion="fourtakas"']))
+        sim = Simulation(case)
+        sim.rates.pair_loop = pair_loop
+        for _ in range(100):
+            sim.time += sim.step(1.0)
+        p = sim.particles
+        order = np.argsort(p.ident[: p.n])
+        results.append((p.pos[: p.n][order], p.rho[: p.n][order], sim.time))
+    (pos_s, rho_s, t_s), (pos_g, rho_g, t_g) = results
+    assert t_s == pytest.approx(t_g, rel=1e-9)
+    assert np.abs(pos_s - pos_g).max() < 1e-9
+    assert np.abs(rho_s - rho_g).max() < 1e-6

@@ -107,12 +107,14 @@ class CellList:
         self.cell_start = np.zeros(grid.n_cells + 2, dtype=np.int64)
         self._cell = np.zeros(capacity, dtype=np.int64)
         self._order = np.zeros(capacity, dtype=np.int64)
+        self.cell_of = np.zeros(capacity, dtype=np.int64)  #: cell of each particle, in sorted order
 
     def resize(self, capacity: int) -> None:
         """Grow the work arrays (called outside the hot loop when the particle capacity grows)."""
         if capacity > self._cell.size:
             self._cell = np.zeros(capacity, dtype=np.int64)
             self._order = np.zeros(capacity, dtype=np.int64)
+            self.cell_of = np.zeros(capacity, dtype=np.int64)
 
     def sort(self, particles, scratch) -> None:
         """Bin and reorder ``particles`` by cell, dropping dead slots; ``scratch`` is a same-capacity
@@ -121,6 +123,7 @@ class CellList:
         origin, inv_cell, nx, n1, n2 = self.grid.as_tuple()
         assign_cells(particles.pos, particles.kind, n, origin, inv_cell, nx, n1, n2, self._cell)
         n_live = counting_sort(self._cell, n, self.grid.n_cells, self.cell_start, self._order)
+        gather_int(self._cell, self.cell_of, self._order, n_live)
         for name in ("pos", "vel", "rho", "press", "mass"):
             gather_float(getattr(particles, name), getattr(scratch, name), self._order, n_live)
         for name in ("kind", "ident", "zone", "tracer"):

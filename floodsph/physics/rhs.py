@@ -94,14 +94,11 @@ def particle_rates(
                         if ka != KIND_FLUID:
                             continue
                         rho_b = rho[b]
-                        visc = 0.0
-                        mu_term = h * vr / (r2 + eta2)
-                        if vr < 0.0:
-                            visc = -alpha_visc * 0.5 * (c_a + sound[b]) * mu_term / (0.5 * (rho_a + rho_b))
-                            if -mu_term > vmax_a:
-                                vmax_a = -mu_term
-                        elif mu_term > vmax_a:
-                            vmax_a = mu_term
+                        # branch-free: Π_ab only for approaching pairs (v_ab·r_ab < 0)
+                        inv_r2e = 1.0 / (r2 + eta2)
+                        mu_term = h * vr * inv_r2e
+                        vmax_a = max(vmax_a, abs(mu_term))
+                        visc = -alpha_visc * (c_a + sound[b]) * min(mu_term, 0.0) / (rho_a + rho_b)
                         coef = -mb * (prr_a + prr[b] + visc) * fab
                         ax0 += coef * d0
                         ax1 += coef * d1
@@ -114,7 +111,7 @@ def particle_rates(
                                 dz = d2 if dim == 3 else d1
                                 psi_ab = psi_fourtakas(rho_a, rho_b, dz, rho0, hydro_coef, inv_gamma)
                             # r_ba·∇_a W = −F r²
-                            ddt_a += psi_ab * (-fab * r2) / (r2 + eta2) * (mb / rho_b)
+                            ddt_a += psi_ab * (-fab * r2) * inv_r2e * (mb / rho_b)
         if ka == KIND_FLUID:
             acc[a, 0] = ax0 + gravity[0]
             acc[a, 1] = ax1 + gravity[1]
