@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import math
 import time
+from pathlib import Path
 
 import numba
+import numpy as np
 
 from .case.build import build_case
 from .config.load import load_case_config
@@ -53,7 +55,64 @@ def run_bench(particles: int = 20000, steps: int = 200, overrides=()) -> dict:
         "warmup_s": warmup_s,
         "density_diffusion": case.constants.density_diffusion,
         "simulated_time_s": sim.time,
+        "memory_per_particle_bytes": memory_per_particle(sim),
     }
+
+
+def memory_per_particle(sim: Simulation) -> float:
+    """Bytes of every particle-sized array the run holds (state, sort scratch, step work, cell list,
+    per-thread pair buffers, health flags), divided by the particle capacity."""
+    arrays = [getattr(sim.particles, k) for k in ("pos", "vel", "rho", "press", "mass", "kind", "ident", "zone", "tracer")]
+    arrays += [getattr(sim.scratch, k) for k in ("pos", "vel", "rho", "press", "mass", "kind", "ident", "zone", "tracer")]
+    w = sim.integrator.work
+    if w is not None:
+        arrays += [w.pos_h, w.vel_h, w.rho_h, w.acc, w.drho, w.visc_max, w.press, w.sound, w.prr]
+    arrays += [sim.cell_list._cell, sim.cell_list._order, sim.cell_list.cell_of, sim.rates._partial, sim.health._problem]
+    return sum(a.nbytes for a in arrays) / sim.particles.capacity
+
+
+DEFAULT_SCALING = (10_000, 30_000, 100_000, 300_000, 1_000_000)
+
+
+def run_scaling(sizes=DEFAULT_SCALING, particle_steps: float = 2e7, overrides=()) -> list[dict]:
+    """:func:`run_bench` over a range of particle counts, each for about ``particle_steps`` work."""
+    rows = []
+    for n in sizes:
+        steps = int(max(10, min(500, particle_steps / n)))
+        r = run_bench(int(n), steps, overrides)
+        r["wall_per_step_s"] = r["wall_time_s"] / steps
+        rows.append(r)
+    return rows
+
+
+def write_scaling(rows: list[dict], csv_path: Path, png_path: Path | None = None) -> None:
+    """CSV of the scaling runs and a log–log plot of the cost per step against N."""
+    from .output.atomic import atomic_path, atomic_write_text
+
+    cols = ["particles", "steps", "wall_time_s", "wall_per_step_s", "particle_steps_per_s",
+            "force_evaluations_per_s", "memory_per_particle_bytes", "threads"]
+    lines = ["# floodsph bench --scaling: dry dam break, symplectic, two force evaluations per step", ",".join(cols)]
+    lines += [",".join(f"{r[c]:.6g}" if isinstance(r[c], float) else str(r[c]) for c in cols) for r in rows]
+    atomic_write_text(Path(csv_path), "\n".join(lines) + "\n")
+    if png_path is None:
+        return
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    n = np.array([r["particles"] for r in rows], float)
+    t = np.array([r["wall_per_step_s"] for r in rows])
+    fig = Figure(figsize=(5.5, 4.0))
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    ax.loglog(n, t, "o-", label="floodsph")
+    ax.loglog(n, t[0] * n / n[0], "k--", lw=0.8, label="linear in N")
+    ax.set_xlabel("particles N")
+    ax.set_ylabel("wall time per step [s]")
+    ax.set_title(f"cost per step, {rows[0]['threads']} threads")
+    ax.grid(True, which="both", lw=0.3)
+    ax.legend()
+    with atomic_path(Path(png_path)) as tmp:
+        fig.savefig(tmp, dpi=120)
 
 
 def _step(sim: Simulation) -> None:

@@ -58,6 +58,18 @@ def _cmd_bench(args) -> int:
     from .output.summary import write_summary
 
     overrides = [f"physics.density_diffusion=\"{args.density_diffusion}\""] if args.density_diffusion else []
+    if args.scaling:
+        from .bench import run_scaling, write_scaling
+
+        rows = run_scaling(overrides=overrides)
+        for r in rows:
+            print(f"{r['particles']:>9d} particles  {r['steps']:>4d} steps  {r['wall_per_step_s'] * 1e3:9.2f} ms/step  "
+                  f"{r['particle_steps_per_s'] / 1e6:6.3f} M particle-steps/s  {r['memory_per_particle_bytes']:.0f} B/particle")
+        write_scaling(rows, Path(args.scaling_csv), Path(args.scaling_png))
+        print(f"scaling written to {args.scaling_csv} and {args.scaling_png}")
+        if args.json:
+            write_summary(Path(args.json), {"scaling": rows})
+        return 0
     result = run_bench(args.particles, args.steps, overrides=overrides)
     print(f"particles              {result['particles']}")
     print(f"steps                  {result['steps']}")
@@ -66,6 +78,7 @@ def _cmd_bench(args) -> int:
     print(f"force evaluations/s    {result['force_evaluations_per_s'] / 1e6:.3f} M")
     print(f"threads                {result['threads']}")
     print(f"density diffusion      {result['density_diffusion']}")
+    print(f"memory per particle    {result['memory_per_particle_bytes']:.0f} B")
     if args.json:
         write_summary(Path(args.json), result)
     return 0
@@ -106,6 +119,10 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--density-diffusion", choices=("none", "molteni", "fourtakas"),
                    help="density-diffusion variant (default: the case file's, none)")
     b.add_argument("--json", help="also write the results to this JSON file")
+    b.add_argument("--scaling", action="store_true",
+                   help="run 1e4, 3e4, 1e5, 3e5 and 1e6 particles and write a CSV and a log-log PNG")
+    b.add_argument("--scaling-csv", default="bench_scaling.csv", help="CSV of --scaling (default bench_scaling.csv)")
+    b.add_argument("--scaling-png", default="bench_scaling.png", help="plot of --scaling (default bench_scaling.png)")
     b.set_defaults(func=_cmd_bench)
     return p
 

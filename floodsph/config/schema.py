@@ -484,7 +484,7 @@ class Output(_Model):
     """[output]: what is written."""
 
     vtk: bool = Field(True, description="Write ParaView (VTK) particle files (default true).")
-    hdf5: bool = Field(True, description="Write the HDF5 results file (default true).")
+    hdf5: bool = Field(True, description="Write one HDF5 file per output time, frames/frame_NNNNN.h5 (default true).")
     surface_threshold: float = Field(
         0.5, gt=0, lt=1, description="Fluid fraction defining the free surface (default 0.5, in (0, 1)).")
 
