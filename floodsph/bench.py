@@ -29,10 +29,14 @@ def scaled_case(particles: int, overrides=()):
     return case
 
 
-def run_bench(particles: int = 20000, steps: int = 200, overrides=()) -> dict:
-    """Time ``steps`` steps (cell list + two force evaluations + health check each)."""
+def run_bench(particles: int = 20000, steps: int = 200, overrides=(), pair_loop: str = "symmetric") -> dict:
+    """Time ``steps`` steps (cell list + two force evaluations + health check each).
+
+    ``pair_loop`` = "gather" times the straightforward reference pair loop instead.
+    """
     case = scaled_case(particles, overrides)
     sim = Simulation(case)
+    sim.rates.pair_loop = pair_loop
     t0 = time.perf_counter()
     _step(sim)  # JIT compile or cache load
     warmup_s = time.perf_counter() - t0
@@ -54,6 +58,7 @@ def run_bench(particles: int = 20000, steps: int = 200, overrides=()) -> dict:
         "threads": numba.get_num_threads(),
         "warmup_s": warmup_s,
         "density_diffusion": case.constants.density_diffusion,
+        "pair_loop": pair_loop,
         "simulated_time_s": sim.time,
         "memory_per_particle_bytes": memory_per_particle(sim),
     }
@@ -74,12 +79,12 @@ def memory_per_particle(sim: Simulation) -> float:
 DEFAULT_SCALING = (10_000, 30_000, 100_000, 300_000, 1_000_000)
 
 
-def run_scaling(sizes=DEFAULT_SCALING, particle_steps: float = 2e7, overrides=()) -> list[dict]:
+def run_scaling(sizes=DEFAULT_SCALING, particle_steps: float = 2e7, overrides=(), pair_loop: str = "symmetric") -> list[dict]:
     """:func:`run_bench` over a range of particle counts, each for about ``particle_steps`` work."""
     rows = []
     for n in sizes:
         steps = int(max(10, min(500, particle_steps / n)))
-        r = run_bench(int(n), steps, overrides)
+        r = run_bench(int(n), steps, overrides, pair_loop)
         r["wall_per_step_s"] = r["wall_time_s"] / steps
         rows.append(r)
     return rows

@@ -61,7 +61,7 @@ def _cmd_bench(args) -> int:
     if args.scaling:
         from .bench import run_scaling, write_scaling
 
-        rows = run_scaling(overrides=overrides)
+        rows = run_scaling(overrides=overrides, pair_loop=args.pair_loop)
         for r in rows:
             print(f"{r['particles']:>9d} particles  {r['steps']:>4d} steps  {r['wall_per_step_s'] * 1e3:9.2f} ms/step  "
                   f"{r['particle_steps_per_s'] / 1e6:6.3f} M particle-steps/s  {r['memory_per_particle_bytes']:.0f} B/particle")
@@ -70,7 +70,7 @@ def _cmd_bench(args) -> int:
         if args.json:
             write_summary(Path(args.json), {"scaling": rows})
         return 0
-    result = run_bench(args.particles, args.steps, overrides=overrides)
+    result = run_bench(args.particles, args.steps, overrides=overrides, pair_loop=args.pair_loop)
     print(f"particles              {result['particles']}")
     print(f"steps                  {result['steps']}")
     print(f"wall time              {result['wall_time_s']:.3f} s  (JIT warm-up {result['warmup_s']:.1f} s)")
@@ -78,6 +78,7 @@ def _cmd_bench(args) -> int:
     print(f"force evaluations/s    {result['force_evaluations_per_s'] / 1e6:.3f} M")
     print(f"threads                {result['threads']}")
     print(f"density diffusion      {result['density_diffusion']}")
+    print(f"pair loop              {result['pair_loop']}")
     print(f"memory per particle    {result['memory_per_particle_bytes']:.0f} B")
     if args.json:
         write_summary(Path(args.json), result)
@@ -118,6 +119,8 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--steps", type=int, default=200, help="timed steps after one warm-up step (default 200)")
     b.add_argument("--density-diffusion", choices=("none", "molteni", "fourtakas"),
                    help="density-diffusion variant (default: the case file's, none)")
+    b.add_argument("--pair-loop", choices=("symmetric", "gather"), default="symmetric",
+                   help="pair loop to time: each pair once (default) or the gather reference path")
     b.add_argument("--json", help="also write the results to this JSON file")
     b.add_argument("--scaling", action="store_true",
                    help="run 1e4, 3e4, 1e5, 3e5 and 1e6 particles and write a CSV and a log-log PNG")
