@@ -48,6 +48,12 @@ def _clamp(i: int, n: int) -> int:
     return 0 if i < 0 else (n - 1 if i >= n else i)
 
 
+@njit(inline="always", cache=True)
+def cell_coord(x: float, origin: float, inv_cell: float, n: int) -> int:
+    """Cell index along one axis of coordinate x [m], clamped to [0, n − 1]."""
+    return _clamp(int(math.floor((x - origin) * inv_cell)), n)
+
+
 @njit(parallel=True, cache=True)
 def assign_cells(pos, kind, n, origin, inv_cell, nx, n1, n2, cell):
     """Cell number of each live particle; dead slots get n_cells so they sort last."""

@@ -71,11 +71,11 @@ the support, the first buffer layer included, become Shepard).
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 from numba import njit, prange
 
+from ..nnps.cell_list import cell_coord
 from ..particles import KIND_BUFFER, KIND_FLUID
 from .kernels import wendland_f, wendland_w
 from .zones import DENSITY_EXTRAPOLATED, VELOCITY_EXTRAPOLATED
@@ -86,12 +86,6 @@ METHOD_FIRST_ORDER = 2  #: first-order corrected (3×3) solution
 
 DEFAULT_DET_MIN = 0.02
 DEFAULT_N_SHEPARD_MIN = 6
-
-
-@njit(inline="always", cache=True)
-def _cell_coord(x: float, origin: float, inv_cell: float, n: int) -> int:
-    i = int(math.floor((x - origin) * inv_cell))
-    return 0 if i < 0 else (n - 1 if i >= n else i)
 
 
 @njit(parallel=True, fastmath=True, cache=True)
@@ -163,8 +157,8 @@ def extrapolate_buffer(
         bw1 = 0.0
         bw2 = 0.0
         n_nb = 0
-        i0 = _cell_coord(xg0, origin[0], inv_cell, nx)
-        i1 = _cell_coord(xg1, origin[1], inv_cell, n1)
+        i0 = cell_coord(xg0, origin[0], inv_cell, nx)
+        i1 = cell_coord(xg1, origin[1], inv_cell, n1)
         lo0 = max(i0 - 1, 0)
         hi0 = min(i0 + 1, nx - 1)
         for j1 in range(max(i1 - 1, 0), min(i1 + 1, n1 - 1) + 1):
@@ -275,8 +269,8 @@ def ghost_determinants(pos, mass, rho, kind, n, xg, cell_start, origin, inv_cell
         a21 = 0.0
         a22 = 0.0
         cnt = 0
-        i0 = _cell_coord(xg[g, 0], origin[0], inv_cell, nx)
-        i1 = _cell_coord(xg[g, 1], origin[1], inv_cell, n1)
+        i0 = cell_coord(xg[g, 0], origin[0], inv_cell, nx)
+        i1 = cell_coord(xg[g, 1], origin[1], inv_cell, n1)
         lo0 = max(i0 - 1, 0)
         hi0 = min(i0 + 1, nx - 1)
         for j1 in range(max(i1 - 1, 0), min(i1 + 1, n1 - 1) + 1):

@@ -12,15 +12,25 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from ..nnps.cell_list import cell_coord
 from ..particles import KIND_FLUID, KIND_WALL
 from .kernels import wendland_f
 from .terms import DDT_FOURTAKAS, DDT_MOLTENI, DDT_NONE, psi_fourtakas, psi_molteni
 
 
 @njit(inline="always", cache=True)
-def _cell_coord(x: float, origin: float, inv_cell: float, n: int) -> int:
-    i = int(math.floor((x - origin) * inv_cell))
-    return 0 if i < 0 else (n - 1 if i >= n else i)
+def pair_separation(pos, vel, a, b, dim):
+    """(r_ab components d0, d1, d2 [m], r² [m²], v_ab·r_ab [m²/s]) of particles a, b (d2 = 0 in 2D)."""
+    d0 = pos[a, 0] - pos[b, 0]
+    d1 = pos[a, 1] - pos[b, 1]
+    d2 = 0.0
+    r2 = d0 * d0 + d1 * d1
+    vr = d0 * (vel[a, 0] - vel[b, 0]) + d1 * (vel[a, 1] - vel[b, 1])
+    if dim == 3:
+        d2 = pos[a, 2] - pos[b, 2]
+        r2 += d2 * d2
+        vr += d2 * (vel[a, 2] - vel[b, 2])
+    return d0, d1, d2, r2, vr
 
 
 @njit(parallel=True, fastmath=True, cache=True)
@@ -58,11 +68,11 @@ def particle_rates(
         ddt_a = 0.0
         vmax_a = 0.0
         if ka == KIND_FLUID or ka == KIND_WALL:
-            i0 = _cell_coord(pos[a, 0], origin[0], inv_cell, nx)
-            i1 = _cell_coord(pos[a, 1], origin[1], inv_cell, n1)
+            i0 = cell_coord(pos[a, 0], origin[0], inv_cell, nx)
+            i1 = cell_coord(pos[a, 1], origin[1], inv_cell, n1)
             i2 = 0
             if dim == 3:
-                i2 = _cell_coord(pos[a, 2], origin[2], inv_cell, n2)
+                i2 = cell_coord(pos[a, 2], origin[2], inv_cell, n2)
             lo0 = max(i0 - 1, 0)
             hi0 = min(i0 + 1, nx - 1)
             rho_a = rho[a]
@@ -77,15 +87,7 @@ def particle_rates(
                         kb = kind[b]
                         if ka == KIND_WALL and kb == KIND_WALL:
                             continue
-                        d0 = pos[a, 0] - pos[b, 0]
-                        d1 = pos[a, 1] - pos[b, 1]
-                        d2 = 0.0
-                        r2 = d0 * d0 + d1 * d1
-                        vr = d0 * (vel[a, 0] - vel[b, 0]) + d1 * (vel[a, 1] - vel[b, 1])
-                        if dim == 3:
-                            d2 = pos[a, 2] - pos[b, 2]
-                            r2 += d2 * d2
-                            vr += d2 * (vel[a, 2] - vel[b, 2])
+                        d0, d1, d2, r2, vr = pair_separation(pos, vel, a, b, dim)
                         if r2 >= support2 or r2 < 1e-18:
                             continue
                         fab = wendland_f(r2, inv_h, fac_grad)

@@ -9,12 +9,11 @@ the cell each particle was binned in at the sort, so no pair is missed or counte
 
 from __future__ import annotations
 
-import math
-
 from numba import njit, prange
 
 from ..particles import KIND_FLUID, KIND_WALL
 from .kernels import wendland_f
+from .rhs import pair_separation
 from .terms import DDT_MOLTENI, DDT_NONE, psi_fourtakas, psi_molteni
 
 
@@ -28,15 +27,7 @@ def _pair(a, b, pos, vel, rho, mass, kind, prr, sound, dim, h, inv_h, fac_grad, 
     b_active = kb == KIND_FLUID or kb == KIND_WALL
     if not (a_active or b_active) or (ka == KIND_WALL and kb == KIND_WALL):
         return
-    d0 = pos[a, 0] - pos[b, 0]
-    d1 = pos[a, 1] - pos[b, 1]
-    d2 = 0.0
-    r2 = d0 * d0 + d1 * d1
-    vr = d0 * (vel[a, 0] - vel[b, 0]) + d1 * (vel[a, 1] - vel[b, 1])
-    if dim == 3:
-        d2 = pos[a, 2] - pos[b, 2]
-        r2 += d2 * d2
-        vr += d2 * (vel[a, 2] - vel[b, 2])
+    d0, d1, d2, r2, vr = pair_separation(pos, vel, a, b, dim)
     if r2 >= support2 or r2 < 1e-18:
         return
     fab = wendland_f(r2, inv_h, fac_grad)

@@ -1,0 +1,169 @@
+"""``floodsph validate``: run the validation problems, score them, write the report folder."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import traceback
+from pathlib import Path
+
+from floodsph.validation.problems import PROBLEMS, Problem
+from floodsph.validation.scoring import N_STATIONS, ProblemResult, run_cost
+
+DEFAULT_OUT = Path("runs") / "validation"
+EXIT_OK = 0
+EXIT_FAILED = 1  #: a judged metric failed (or a run is missing)
+EXIT_BAD_INPUT = 2  #: unknown problem name, or a case failed validation
+EXIT_UNSTABLE = 3  #: a run went unstable (it is still scored from the frames it wrote)
+
+
+def _run_problem(problem: Problem, run_dir: Path, dx, overrides, progress: bool, log) -> tuple[str, str]:
+    """Run the problem's case into ``run_dir``; returns (status, message)."""
+    from floodsph.config.errors import CaseConfigError
+    from floodsph.runner import run_case
+    from floodsph.simulation import SimulationUnstable
+
+    try:
+        run_case(problem.case, out=run_dir, dx=dx, progress=progress,
+                 overrides=list(problem.overrides) + list(overrides), log=log)
+    except SimulationUnstable as exc:
+        return "unstable", str(exc)
+    except CaseConfigError as exc:
+        return "error", f"invalid case: {exc}"
+    return "ok", ""
+
+
+def score_problem(problem: Problem, run_dir: Path, n: int = N_STATIONS, status: str = "ok",
+                  message: str = "") -> ProblemResult:
+    """Score an existing run folder for ``problem`` (nothing is run)."""
+    from floodsph.analysis.profile import read_run_config
+
+    run_dir = Path(run_dir)
+    res = ProblemResult(name=problem.name, title=problem.title, status=status, message=message,
+                        run_dir=str(run_dir), tolerance=problem.tolerance)
+    if problem.skip_reason:
+        res.status, res.message = "skipped", problem.skip_reason
+        return res
+    if status == "error":
+        return res
+    if not (run_dir / "frames").is_dir():
+        res.status, res.message = "missing", f"no run folder with frames at {run_dir}"
+        return res
+    cfg = read_run_config(run_dir)
+    ran = cfg.get("case", {}).get("name")
+    if ran is not None and ran != problem.case:
+        res.notes.append(f"warning: the run folder holds case {ran!r}, not {problem.case!r}")
+    res.cost = run_cost(run_dir)
+    res.dx = res.cost.get("dx_m") or cfg.get("particles", {}).get("dx")
+    res.wall_time_s = res.cost.get("wall_time_s")
+    if res.cost.get("status") not in (None, "completed") and res.status == "ok":
+        res.notes.append(f"run status: {res.cost.get('status')} {res.cost.get('message') or ''}".strip())
+    res.notes.extend(problem.notes)
+    try:
+        metrics, panels, notes = problem.score(run_dir, problem, n)
+    except Exception as exc:  # one broken problem must not lose the others' report
+        traceback.print_exc(file=sys.stderr)
+        res.status, res.message = "error", f"scoring failed: {exc!r}"
+        return res
+    res.metrics, res.panels = metrics, panels
+    res.notes.extend(notes)
+    return res
+
+
+def validate(names=None, out: Path | None = None, dx: float | None = None, json_path: Path | None = None,
+             score_only: Path | None = None, overrides=(), progress: bool = True, n: int = N_STATIONS,
+             figures: bool = True, log=print) -> tuple[list[ProblemResult], Path, int]:
+    """Run (unless ``score_only``) and score the named problems (all by default), write the report.
+
+    Runs go to ``out/<name>`` (``out`` default ``runs/validation``); with ``score_only`` the run
+    folders ``score_only/<name>`` are scored as they are and the report goes to ``out`` (default
+    ``score_only``). Returns (results, report path, exit code: 0 all judged metrics pass, 1 one
+    failed or a run is missing, 2 bad input, 3 a run went unstable)."""
+    from floodsph.validation.report import write_report
+
+    names = list(names) if names else list(PROBLEMS)
+    unknown = [nm for nm in names if nm not in PROBLEMS]
+    if unknown:
+        raise KeyError(f"unknown validation problem(s): {', '.join(unknown)}; known: {', '.join(PROBLEMS)}")
+    if out is None:
+        out = Path(score_only) if score_only is not None else DEFAULT_OUT
+    out = Path(out)
+    results: list[ProblemResult] = []
+    for name in names:
+        problem = PROBLEMS[name]
+        if problem.skip_reason:
+            results.append(ProblemResult(name=name, title=problem.title, status="skipped", message=problem.skip_reason))
+            log(f"validate: {name}: skipped ({problem.skip_reason})")
+            continue
+        if score_only is not None:
+            run_dir, status, message = Path(score_only) / name, "ok", ""
+        else:
+            run_dir = out / name
+            log(f"validate: running {name} (case {problem.case}, Δl = {dx if dx else 'case default'}) → {run_dir}")
+            status, message = _run_problem(problem, run_dir, dx, overrides, progress, log)
+        log(f"validate: scoring {name} from {run_dir}")
+        res = score_problem(problem, run_dir, n=n, status=status, message=message)
+        results.append(res)
+        verdict = {True: "pass", False: "FAIL", None: "report only"}[res.passed]
+        log(f"validate: {name}: {verdict}" + (f" ({res.status}: {res.message})" if res.status != "ok" else ""))
+    header = {"mode": f"score-only from {score_only}" if score_only is not None else f"runs in {out}",
+              "Δl": f"{dx:g} m for every problem" if dx else "each case file's"}
+    try:
+        from importlib.metadata import version
+
+        header["floodsph"] = version("floodsph")
+    except Exception:  # pragma: no cover - not installed
+        pass
+    if overrides:
+        header["overrides"] = ", ".join(f"`{o}`" for o in overrides)
+    report = write_report(results, out, json_path=json_path, figures=figures, header=header,
+                          target_dx={nm: p.target_dx for nm, p in PROBLEMS.items() if p.target_dx})
+    code = EXIT_OK
+    if any(r.status == "error" for r in results):
+        code = EXIT_BAD_INPUT
+    elif any(r.status == "unstable" for r in results):
+        code = EXIT_UNSTABLE
+    elif any(r.passed is False for r in results):
+        code = EXIT_FAILED
+    return results, report, code
+
+
+def cmd_validate(args) -> int:
+    """The ``validate`` subcommand (argparse ``func``)."""
+    try:
+        results, report, code = validate(
+            args.names, out=args.out, dx=args.dx, json_path=args.json, score_only=args.score_only,
+            overrides=args.set or (), progress=not args.no_progress, n=args.n, figures=not args.no_figures)
+    except KeyError as exc:
+        print(f"error: {exc.args[0]}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    for r in results:
+        verdict = {True: "pass", False: "FAIL", None: "report"}[r.passed] if r.status != "skipped" else "skipped"
+        judged = r.judged
+        print(f"{r.name:<16} {verdict:<8} {sum(bool(m.passed) for m in judged)}/{len(judged)} judged metrics passed"
+              + (f"  [{r.status}]" if r.status not in ("ok", "skipped") else ""))
+    print(f"report: {report}" + (f"; JSON: {args.json}" if args.json else ""))
+    return code
+
+
+def add_validate_parser(subparsers) -> argparse.ArgumentParser:
+    """Register ``validate`` on an argparse subparsers object (``floodsph.cli.build_parser``)."""
+    v = subparsers.add_parser(
+        "validate", help="run and score the validation problems, write a report",
+        description="Run the named validation problems (all by default), score them against their "
+                    "references and write report.md, PNG figures and (--json) a JSON summary. "
+                    f"Problems: {', '.join(PROBLEMS)}. Exit code 0 if every judged metric passes, 1 if "
+                    "one fails, 2 for bad input, 3 if a run went unstable.")
+    v.add_argument("names", nargs="*", metavar="NAME", help="problems to run (default: all)")
+    v.add_argument("--dx", type=float, help="particle spacing for every problem [m] (default: each case file's)")
+    v.add_argument("--out", type=Path,
+                   help=f"report folder; runs go to OUT/<name> (default {DEFAULT_OUT}, or RUN_ROOT with --score-only)")
+    v.add_argument("--json", type=Path, metavar="FILE", help="also write the scores as JSON")
+    v.add_argument("--score-only", type=Path, metavar="RUN_ROOT",
+                   help="score the existing run folders RUN_ROOT/<name> without running")
+    v.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a field in every problem's case")
+    v.add_argument("--n", type=int, default=N_STATIONS, help=f"profile stations (default {N_STATIONS})")
+    v.add_argument("--no-figures", action="store_true", help="no PNG figures")
+    v.add_argument("--no-progress", action="store_true", help="no progress bars")
+    v.set_defaults(func=cmd_validate)
+    return v

@@ -1,0 +1,281 @@
+"""The validation problems: one spec each (case, times, references, scorer, tolerance).
+
+Reference files are names under the packaged data (:func:`floodsph.analysis.references.data_dir`).
+Tolerances are on the MPE over N = 1000 stations unless the problem says otherwise; a reference
+with ``tolerance_mpe_pct = None`` is reported, not judged.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+from floodsph.validation import scoring
+
+
+@dataclass(frozen=True)
+class ProfileRef:
+    """A reference free-surface profile: one column of packaged CSVs (one file per time) or the
+    Stoker solution (``stoker`` = (h_l, h_r, x0) [m]).
+
+    Each SPH η definition in ``methods`` is scored against it; the tolerance applies to
+    ``judged_method`` only (the definition that matches the reference column: ``eta_integral`` ↔
+    "integral"). ``study``: the study's own values at a time, printed beside."""
+
+    label: str
+    column: str
+    files: Mapping[float, str] = field(default_factory=dict)
+    x_column: str = "x"
+    methods: tuple[str, ...] = ("integral", "threshold")
+    judged_method: str | None = None
+    tolerance_mpe_pct: float | None = None
+    stoker: tuple[float, float, float] | None = None
+    times: tuple[float, ...] | None = None
+    study: Mapping[float, str] = field(default_factory=dict)
+    plot: bool = True
+    style: Mapping[str, Any] = field(default_factory=dict)
+
+    @property
+    def name(self) -> str:
+        return f"{self.label} {self.column}"
+
+
+@dataclass(frozen=True)
+class Baseline:
+    """A second model (the shallow-water run) scored against ``references[truth]`` on the same
+    stations; SPH's ``method`` profile passes if its MPE is not larger than the baseline's."""
+
+    label: str
+    files: Mapping[float, str]
+    column: str = "depth_m"
+    x_column: str = "x_m"
+    truth: int = 0
+    method: str = "integral"
+    style: Mapping[str, Any] = field(default_factory=lambda: {"color": "tab:blue", "ls": "-.", "lw": 1.0})
+
+    @property
+    def name(self) -> str:
+        return f"{self.label} {self.column}"
+
+
+@dataclass(frozen=True)
+class Problem:
+    """One validation problem: the built-in ``case`` run (with ``overrides``), scored by ``score``
+    (run_dir, problem, n) → (metrics, panels, notes). ``skip_reason`` marks one not set up yet."""
+
+    name: str
+    title: str
+    case: str | None
+    score: Callable | None
+    times: tuple[float, ...] = ()
+    references: tuple[ProfileRef, ...] = ()
+    baseline: Baseline | None = None
+    tolerance: str = ""
+    target_dx: float | None = None
+    x_range: tuple[float, float] | None = None
+    overrides: tuple[str, ...] = ()
+    params: Mapping[str, Any] = field(default_factory=dict)
+    notes: tuple[str, ...] = ()
+    color_by: str = "speed"
+    skip_reason: str | None = None
+
+
+def _files(pattern: str, times) -> dict[float, str]:
+    return {t: pattern.format(t=str(t)) for t in times}
+
+
+IF_STYLE = {"color": "k", "ls": "-", "lw": 1.0}
+STOKER_STYLE = {"color": "tab:green", "ls": ":", "lw": 1.2}
+
+# --------------------------------------------------------------------------- study problem 1
+
+WETBED_TIMES = (1.42, 3.26, 4.78, 6.64)
+#: the study's reported errors against the experiment (CASES.md): WCSPH and VOF, MPE [%] / RMSE [mm]
+WETBED_STUDY = {
+    1.42: "study WCSPH 1.34 % / 3.34 mm; VOF 2.55 % / 8.65 mm (vs experiment)",
+    3.26: "study WCSPH 1.51 % / 3.05 mm; VOF 2.86 % / 6.93 mm (vs experiment)",
+    4.78: "study WCSPH 2.76 % / 6.62 mm; VOF 3.35 % / 8.25 mm (vs experiment)",
+    6.64: "study WCSPH 3.87 % / 10.75 mm; VOF 3.68 % / 10.28 mm (vs experiment)",
+}
+
+DAMBREAK_WETBED = Problem(
+    name="dambreak-wetbed",
+    title="Dam break over a wet bed (study case 1, Kocaman & Ozmen-Cagatay 2015 geometry)",
+    case="dambreak-wetbed",
+    score=scoring.score_profiles,
+    times=WETBED_TIMES,
+    references=(
+        ProfileRef("interFoam 10 mm", "eta_integral", _files("vof/dambreak_wetbed_kocaman_t{t}.csv", WETBED_TIMES),
+                   judged_method="integral", tolerance_mpe_pct=4.0, study=WETBED_STUDY, style=IF_STYLE),
+        ProfileRef("interFoam 10 mm", "eta_contour", _files("vof/dambreak_wetbed_kocaman_t{t}.csv", WETBED_TIMES),
+                   methods=("threshold",), plot=False),
+        ProfileRef("interFoam 5 mm", "eta_integral", {1.42: "vof/dambreak_wetbed_kocaman_dx5mm_t1.42.csv"},
+                   plot=False),
+        ProfileRef("Stoker (1957)", "depth", stoker=(0.25, 0.025, 4.65), times=(1.42,), style=STOKER_STYLE),
+    ),
+    tolerance="MPE ≤ 4 % against interFoam (10 mm cells) eta_integral, SPH integral η (target at Δl = 5 mm)",
+    target_dx=0.005,
+    x_range=(0.05, 8.85),
+    notes=(
+        "Reference column: eta_integral (the water depth Σα dz) at every time — the bore is a breaking "
+        "roller at 1.42 s and the surface is broken after the wall reflection (≈ 2.7 s); eta_contour is "
+        "reported against the threshold η for context.",
+        "The study's values are its errors against the (unpublished) experiment, shown for context; ours "
+        "are against interFoam on the literature geometry. After ≈ 2.7 s the interFoam meshes differ by "
+        "11–23 mm RMS: the later times are less certain.",
+        "Stations: 1000 over x ∈ [0.05, 8.85] m (the integral η under-reads within ≈ 2h of the end walls). "
+        "Stoker (x0 = 4.65 m, h_l = 0.25 m, h_r = 0.025 m) at 1.42 s is report-only; interFoam itself is "
+        "≈ 10 % from Stoker over x ∈ [2.3, 7.2] m.",
+    ),
+)
+
+# --------------------------------------------------------------------------- study problem 2
+
+JET_TANK = Problem(
+    name="jet-tank",
+    title="Vertical jet into a tank (study case 2, Espa & Frattini 2002, reconstructed set-up)",
+    case="jet-tank",
+    score=scoring.score_jet,
+    times=(0.84, 1.40, 1.96, 2.52),
+    tolerance="|spread − interFoam| ≤ max(20 % of interFoam, 0.03 m) at each time",
+    params={
+        "reference_file": "vof/jet_tank_spread.csv",
+        "reference_column": "spread_surface_m",
+        "reference_label": "interFoam 5 mm spread_surface_m",
+        "x_jet": 0.6,
+        "layer": 0.03,
+        "rel_tol": 0.20,
+        "abs_tol_m": 0.03,
+        "study": {0.84: 0.15, 1.40: 0.23, 1.96: 0.35, 2.52: 0.45},
+    },
+    color_by="tracer",
+)
+
+# --------------------------------------------------------------------------- study problems 3 and 4
+
+INFLOW_TIMES = (0.5, 1.0, 1.5, 2.0)
+INFLOW_NOTES = (
+    "Reference: interFoam 5 mm eta_integral (judged on the SPH integral η); the threshold η and "
+    "eta_contour are reported. Stations: 1000 over x ∈ [0.05, 5.95] m.",
+    "Baseline: the ANUGA shallow-water profile (mass source, no momentum at the slot) scored against "
+    "interFoam on the same stations; SPH passes the second criterion if its MPE is not larger.",
+)
+
+INFLOW_WETBED = Problem(
+    name="inflow-wetbed",
+    title="Upward inflow from a bed slot into a wet bed (study case 3)",
+    case="inflow-wetbed",
+    score=scoring.score_profiles,
+    times=INFLOW_TIMES,
+    references=(
+        ProfileRef("interFoam 5 mm", "eta_integral", _files("vof/wetbed_inflow_t{t}.csv", INFLOW_TIMES),
+                   judged_method="integral", tolerance_mpe_pct=12.0, style=IF_STYLE),
+        ProfileRef("interFoam 5 mm", "eta_contour", _files("vof/wetbed_inflow_t{t}.csv", INFLOW_TIMES),
+                   methods=("threshold",), plot=False),
+    ),
+    baseline=Baseline("ANUGA 5 mm", _files("swe/inflow_only_t{t}.csv", INFLOW_TIMES)),
+    tolerance="MPE ≤ 12 % against interFoam 5 mm eta_integral (SPH integral η), and not above ANUGA's MPE",
+    target_dx=0.005,
+    x_range=(0.05, 5.95),
+    notes=INFLOW_NOTES,
+)
+
+DAMBREAK_INFLOW = Problem(
+    name="dambreak-inflow",
+    title="Dam break meeting a bottom inflow (study case 4)",
+    case="dambreak-inflow",
+    score=scoring.score_profiles,
+    times=INFLOW_TIMES,
+    references=(
+        ProfileRef("interFoam 5 mm", "eta_integral", _files("vof/dambreak_inflow_t{t}.csv", INFLOW_TIMES),
+                   judged_method="integral", tolerance_mpe_pct=8.0, style=IF_STYLE),
+        ProfileRef("interFoam 5 mm", "eta_contour", _files("vof/dambreak_inflow_t{t}.csv", INFLOW_TIMES),
+                   methods=("threshold",), plot=False),
+    ),
+    baseline=Baseline("ANUGA 5 mm", _files("swe/dambreak_inflow_t{t}.csv", INFLOW_TIMES)),
+    tolerance="MPE ≤ 8 % against interFoam 5 mm eta_integral (SPH integral η), and not above ANUGA's MPE",
+    target_dx=0.005,
+    x_range=(0.05, 5.95),
+    notes=INFLOW_NOTES,
+)
+
+# --------------------------------------------------------------------------- classic checks
+
+DAMBREAK_DRY = Problem(
+    name="dambreak-dry",
+    title="Dry dam break: surge front vs Martin & Moyce (1952) and Koshizuka & Oka (1996)",
+    case="dambreak-dry",
+    score=scoring.score_surge,
+    tolerance="max relative error of the front Z(T) ≤ 5 % over the reference points with T ∈ [0.8, 2.5]",
+    overrides=("time.output_interval=0.005",),  # front sampled every ΔT ≈ 0.06
+    params={
+        "window": (0.8, 2.5),
+        "max_rel_err_pct": 5.0,
+        "references": (
+            {"label": "Martin & Moyce 1952 (n²=2, a=2.25 in)", "file": "validation/martin_moyce1952_surge_front_pysph.csv",
+             "series": "n2_2_a2p25in", "T": "T_t_sqrt_2g_over_a", "Z": "Z_z_over_a", "marker": "o", "color": "k"},
+            {"label": "Koshizuka & Oka 1996", "file": "validation/koshizuka_oka1996_surge_front_pysph.csv",
+             "T": "T_t_sqrt_2g_over_L", "Z": "Z_z_over_L", "marker": "s", "color": "tab:blue"},
+        ),
+    },
+    notes=("Frames every 0.005 s (override time.output_interval=0.005) so the front is sampled every ΔT ≈ 0.06.",),
+)
+
+STOKER_TIMES = (1.0, 1.5)
+DAMBREAK_STOKER = Problem(
+    name="dambreak-stoker",
+    title="Wet-bed dam break vs Stoker (1957)",
+    case="dambreak-stoker",
+    score=scoring.score_profiles,
+    times=STOKER_TIMES,
+    references=(ProfileRef("Stoker (1957)", "depth", stoker=(0.25, 0.025, 3.0), style=STOKER_STYLE),),
+    tolerance="report only",
+    x_range=(0.05, 5.95),
+    notes=("Stoker with x0 = 3.0 m, h_l = 0.25 m, h_r = 0.025 m; no wave reaches a wall by 1.5 s. "
+           "Stations: 1000 over x ∈ [0.05, 5.95] m.",),
+)
+
+HYDROSTATIC = Problem(
+    name="hydrostatic",
+    title="Hydrostatic tank: pressure vs ρ0 g (H − z)",
+    case="hydrostatic",
+    score=scoring.score_hydrostatic,
+    tolerance="report only",
+    params={"surface_margin_dx": 3.0},
+)
+
+LOBOVSKY = Problem(
+    name="lobovsky",
+    title="SPHERIC dam break, Lobovsky et al. (2014)",
+    case=None,
+    score=None,
+    skip_reason="not yet set up (no built-in case; reference data are packaged under validation/lobovsky2014_*)",
+)
+
+PROBLEMS: dict[str, Problem] = {p.name: p for p in (
+    DAMBREAK_WETBED, JET_TANK, INFLOW_WETBED, DAMBREAK_INFLOW, DAMBREAK_DRY, DAMBREAK_STOKER, HYDROSTATIC, LOBOVSKY,
+)}
+
+
+def get_problem(name: str) -> Problem:
+    """The problem called ``name``; KeyError listing the known names otherwise."""
+    try:
+        return PROBLEMS[name]
+    except KeyError:
+        raise KeyError(f"unknown validation problem {name!r}; known: {', '.join(PROBLEMS)}") from None
+
+
+def reference_files(problem: Problem) -> list[str]:
+    """Every packaged reference file a problem reads."""
+    out: list[str] = []
+    for r in problem.references:
+        out.extend(r.files.values())
+    if problem.baseline is not None:
+        out.extend(problem.baseline.files.values())
+    for key in ("reference_file",):
+        if key in problem.params:
+            out.append(problem.params[key])
+    for r in problem.params.get("references", ()):
+        out.append(r["file"])
+    return sorted(set(out))

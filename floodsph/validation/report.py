@@ -1,0 +1,208 @@
+"""The validation report: ``report.md`` (a table per problem), PNG figures, and the JSON summary."""
+
+from __future__ import annotations
+
+import json
+import math
+import platform
+from datetime import datetime, timezone
+from pathlib import Path
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from floodsph.output.atomic import atomic_path, atomic_write_text
+from floodsph.validation.scoring import Panel, ProblemResult
+
+FIGURES_DIR = "figures"
+REPORT_NAME = "report.md"
+
+
+# --------------------------------------------------------------------------- formatting
+
+
+def _num(v, fmt: str = ".4g", unit: str = "") -> str:
+    if v is None:
+        return "–"
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        return str(v)
+    if not math.isfinite(f):
+        return "NaN"
+    return f"{f:{fmt}}{unit}"
+
+
+def _int(v) -> str:
+    if v is None:
+        return "–"
+    try:
+        return f"{int(v):d}"
+    except (TypeError, ValueError):
+        return str(v)
+
+
+def _verdict(passed: bool | None) -> str:
+    return "report" if passed is None else ("**pass**" if passed else "**FAIL**")
+
+
+def _cell(text: str) -> str:
+    return str(text).replace("|", "\\|").replace("\n", " ")
+
+
+def json_summary(results: list[ProblemResult]) -> dict:
+    """``{"problems": [{"name", "dx", "wall_time_s", "metrics": [{"reference", "time", "rmse_m",
+    "mpe_pct", "tolerance_mpe_pct", "passed"}]}]}``; skipped problems are left out; NaN → null."""
+    return {"problems": [r.to_json() for r in results if r.status != "skipped"]}
+
+
+def write_json(results: list[ProblemResult], path: Path) -> None:
+    """Write :func:`json_summary` atomically (indent 2, strict JSON)."""
+    atomic_write_text(Path(path), json.dumps(json_summary(results), indent=2, allow_nan=False) + "\n")
+
+
+# --------------------------------------------------------------------------- figures
+
+
+def draw_panel(panel: Panel, path: Path, dpi: int = 130) -> None:
+    """Save one figure (atomically): particles coloured (walls grey), reference lines, markers."""
+    long = panel.xlim is not None and panel.ylim is not None and \
+        (panel.xlim[1] - panel.xlim[0]) > 6 * (panel.ylim[1] - panel.ylim[0]) and not panel.equal
+    fig = Figure(figsize=(12, 3.6) if long else (8, 5), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    sc = panel.scatter
+    if sc is not None:
+        s = 1.0
+        if sc.get("dx"):
+            xr = (panel.xlim[1] - panel.xlim[0]) if panel.xlim else max(float(np.ptp(sc["x"])), 1e-9)
+            width_pt = fig.get_size_inches()[0] * 72.0 * 0.8
+            s = float(np.clip((sc["dx"] / xr * width_pt) ** 2, 0.05, 30.0))
+        if sc.get("wall_x") is not None and len(sc["wall_x"]):
+            ax.scatter(sc["wall_x"], sc["wall_y"], s=s, c="0.65", marker="s", linewidths=0, rasterized=True)
+        if sc.get("c") is not None:
+            pts = ax.scatter(sc["x"], sc["y"], s=s, c=sc["c"], cmap=sc.get("cmap") or "viridis", linewidths=0,
+                             rasterized=True)
+            fig.colorbar(pts, ax=ax, label=sc.get("clabel", ""), shrink=0.85, pad=0.01)
+        else:
+            ax.scatter(sc["x"], sc["y"], s=max(s, 2.0), c="tab:blue", linewidths=0, alpha=0.5, label="SPH particles",
+                       rasterized=True)
+    for ln in panel.lines:
+        kw = {k: v for k, v in ln.items() if k not in ("x", "y", "label")}
+        ax.plot(ln["x"], ln["y"], label=ln.get("label"), **kw)
+    for vl in panel.vlines:
+        ax.axvline(vl["x"], color=vl.get("color", "k"), ls=vl.get("ls", "--"), lw=1.0, label=vl.get("label"))
+    if panel.span is not None:
+        ax.axvspan(panel.span[0], panel.span[1], color="0.9", zorder=0, label="scored window")
+    if panel.xlim:
+        ax.set_xlim(*panel.xlim)
+    if panel.ylim:
+        ax.set_ylim(*panel.ylim)
+    if panel.equal:
+        ax.set_aspect("equal")
+    ax.set_xlabel(panel.xlabel)
+    ax.set_ylabel(panel.ylabel)
+    ax.set_title(panel.title)
+    handles, labels = ax.get_legend_handles_labels()
+    if handles:
+        ax.legend(fontsize="small", loc="upper right")
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png", dpi=dpi)
+
+
+# --------------------------------------------------------------------------- markdown
+
+
+def _problem_section(r: ProblemResult, out_dir: Path, figures: bool, target_dx=None) -> list[str]:
+    lines = [f"## {r.name}", ""]
+    if r.title:
+        lines += [f"*{r.title}*", ""]
+    if r.status == "skipped":
+        return lines + [f"Skipped: {r.message}", ""]
+    verdict = {True: "**PASS**", False: "**FAIL**", None: "report only"}[r.passed]
+    lines.append(f"- Result: {verdict}" + (f" — {r.status}: {r.message}" if r.status != "ok" else ""))
+    if r.tolerance:
+        lines.append(f"- Tolerance: {r.tolerance}")
+    if r.run_dir:
+        lines.append(f"- Run folder: `{r.run_dir}`")
+    c = r.cost
+    if c:
+        pss = c.get("particle_steps_per_s")
+        lines.append(
+            f"- Run cost: Δl = {_num(r.dx, '.4g')} m, {_int(c.get('particles'))} particles at most "
+            f"(fluid {_int(c.get('particles_fluid'))}, wall {_int(c.get('particles_wall'))} at the end), "
+            f"{_int(c.get('steps'))} steps to t = {_num(c.get('t_reached_s'))} s, wall time {_num(c.get('wall_time_s'), '.1f')} s, "
+            f"{_num(pss / 1e6 if pss is not None else None, '.3g')} M particle-steps/s, {_int(c.get('threads'))} threads")
+    if target_dx is not None and r.dx is not None and abs(r.dx - target_dx) > 1e-12:
+        lines.append(f"- Note: the tolerance is set for Δl = {target_dx:g} m; this run used Δl = {r.dx:g} m.")
+    for note in r.notes:
+        lines.append(f"- {note}")
+    lines.append("")
+    if r.metrics:
+        has_study = any(m.study for m in r.metrics)
+        head = ["time [s]", "reference / scored", "N", "RMSE [m]", "MPE [%]", "tolerance [%]", "result"]
+        if has_study:
+            head.append("study (CASES.md)")
+        head.append("detail")
+        lines.append("| " + " | ".join(head) + " |")
+        lines.append("|" + "---|" * len(head))
+        for m in r.metrics:
+            row = [_num(m.time, ".4g") if m.time is not None else "window", _cell(m.reference), str(m.n_points),
+                   _num(m.rmse_m, ".4g"), _num(m.mpe_pct, ".3f"), _num(m.tolerance_mpe_pct, ".3g"), _verdict(m.passed)]
+            if has_study:
+                row.append(_cell(m.study))
+            row.append(_cell(m.detail))
+            lines.append("| " + " | ".join(row) + " |")
+        lines.append("")
+    if figures and r.panels:
+        for p in r.panels:
+            lines += [f"![{p.title}]({FIGURES_DIR}/{p.filename})", ""]
+    return lines
+
+
+def write_report(results: list[ProblemResult], out_dir: Path, json_path: Path | None = None,
+                 figures: bool = True, header: dict | None = None, target_dx: dict | None = None) -> Path:
+    """Write ``out_dir/report.md`` (summary table, then one section with a table per problem),
+    ``out_dir/figures/*.png`` (if ``figures``) and ``json_path`` (if given); returns report.md's path.
+
+    ``header``: extra "key: value" lines for the top; ``target_dx``: problem name → the Δl its
+    tolerance is set for (a note is added when the run differs)."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    target_dx = target_dx or {}
+    if figures:
+        for r in results:
+            for p in r.panels:
+                draw_panel(p, out_dir / FIGURES_DIR / p.filename)
+    lines = ["# floodsph validation report", ""]
+    meta = {"generated": datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC"), "python": platform.python_version()}
+    meta.update(header or {})
+    for k, v in meta.items():
+        lines.append(f"- {k}: {v}")
+    lines += ["", "RMSE = √(Σ(h_ref − η)²/N) [m]; MPE = 100/N Σ|h_ref − η|/h_ref [%] over the N stations with a "
+              "wet reference; \"reference / scored\" names what is compared with what; rows marked *report* "
+              "have no tolerance.", "", "## Summary", "",
+              "| problem | Δl [m] | particles | steps | wall time [s] | M particle-steps/s | judged passed | result |",
+              "|---|---|---|---|---|---|---|---|"]
+    for r in results:
+        if r.status == "skipped":
+            lines.append(f"| {r.name} | – | – | – | – | – | – | skipped: {_cell(r.message)} |")
+            continue
+        c = r.cost
+        pss = c.get("particle_steps_per_s")
+        judged = r.judged
+        verdict = {True: "**PASS**", False: "**FAIL**", None: "report only"}[r.passed]
+        if r.status != "ok":
+            verdict += f" ({r.status})"
+        lines.append(f"| {r.name} | {_num(r.dx)} | {_int(c.get('particles'))} | {_int(c.get('steps'))} | "
+                     f"{_num(r.wall_time_s, '.1f')} | {_num(pss / 1e6 if pss is not None else None, '.3g')} | "
+                     f"{sum(bool(m.passed) for m in judged)}/{len(judged)} | {verdict} |")
+    lines.append("")
+    for r in results:
+        lines += _problem_section(r, out_dir, figures, target_dx.get(r.name))
+    path = out_dir / REPORT_NAME
+    atomic_write_text(path, "\n".join(lines).rstrip("\n") + "\n")
+    if json_path is not None:
+        write_json(results, Path(json_path))
+    return path
