@@ -71,7 +71,6 @@ the support, the first buffer layer included, become Shepard).
 
 from __future__ import annotations
 
-
 import numpy as np
 from numba import njit, prange
 
