@@ -192,6 +192,21 @@ def test_free_surface_of_lattice_block(method, coef_h):
 
 
 @pytest.mark.parametrize("method", ["threshold", "integral"])
+def test_free_surface_over_a_slot_counts_its_buffer_as_the_bed(method):
+    from floodsph.particles import KIND_BUFFER, KIND_WALL
+
+    dx, depth = 0.01, 0.2
+    h = np.sqrt(2) * dx
+    ps = lattice_block(dx=dx, length=0.6, depth=depth, n_wall=3)
+    n = ps.n
+    slot = (ps.kind[:n] == KIND_WALL) & (np.abs(ps.pos[:n, 0] - 0.3) < 0.05)
+    ps.kind[:n][slot] = KIND_BUFFER  # the bed under x ∈ [0.25, 0.35] is an inlet's buffer
+    xs = np.linspace(0.26, 0.34, 9)
+    eta = free_surface_profile(ps.pos, ps.mass, ps.rho, ps.kind, h, 2, xs, -3 * h, 0.4, dx / 4, 0.5, method)
+    assert np.all(np.abs(eta - depth) < dx / 4)
+
+
+@pytest.mark.parametrize("method", ["threshold", "integral"])
 def test_free_surface_dry_bed_and_nothing(method):
     dx = 0.01
     h = np.sqrt(2) * dx

@@ -93,8 +93,9 @@ def free_surface_profile(
       particles at all), z_max where wet to the top.
     - ``"integral"``: η = z_bed + ∫ φ_fluid dz over [z_min, z_max] (trapezoidal), φ_fluid over FLUID
       particles only: the equivalent water depth, like VOF Σ α dz, added to the bed height z_bed,
-      the threshold crossing of the wall-only φ (z_min where no wall is seen). NaN where the
-      line is never wet by fluid+walls, as for ``"threshold"``. Within ≈ 2h of a vertical wall
+      the threshold crossing of the φ of wall and buffer particles (a slot's buffer is its bed;
+      z_min where neither is seen). NaN where the line is never wet by fluid+walls, as for
+      ``"threshold"``. Within ≈ 2h of a vertical wall
       (and of a steep front) the kernel truncation makes it under-read (by up to half the depth
       at the wall); prefer ``"threshold"`` there.
 
@@ -113,7 +114,8 @@ def free_surface_profile(
     eta = threshold_crossing(z, phi, threshold)
     if method == "threshold":
         return eta
-    wall = kind == KIND_WALL
+    # the bed: walls, and open-boundary buffers below an opening (a slot in the bed has no wall)
+    wall = (kind == KIND_WALL) | (kind == KIND_BUFFER)
     fluid = kind == KIND_FLUID
     phi_wall = ColumnBins(pos[wall], h, dim).sums(pts, volume[wall]).reshape(m, z.shape[0])
     phi_fluid = ColumnBins(pos[fluid], h, dim).sums(pts, volume[fluid]).reshape(m, z.shape[0])

@@ -138,10 +138,13 @@ def cmd_validate(args) -> int:
         print(f"error: {exc.args[0]}", file=sys.stderr)
         return EXIT_BAD_INPUT
     for r in results:
-        verdict = {True: "pass", False: "FAIL", None: "report"}[r.passed] if r.status != "skipped" else "skipped"
+        if r.status == "skipped":
+            print(f"{r.name:<16} skipped  {r.message}")
+            continue
+        verdict = {True: "pass", False: "FAIL", None: "report"}[r.passed]
         judged = r.judged
         print(f"{r.name:<16} {verdict:<8} {sum(bool(m.passed) for m in judged)}/{len(judged)} judged metrics passed"
-              + (f"  [{r.status}]" if r.status not in ("ok", "skipped") else ""))
+              + (f"  [{r.status}: {r.message}]" if r.status != "ok" else ""))
     print(f"report: {report}" + (f"; JSON: {args.json}" if args.json else ""))
     return code
 

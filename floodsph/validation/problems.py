@@ -213,13 +213,12 @@ DAMBREAK_DRY = Problem(
         "window": (0.8, 2.5),
         "max_rel_err_pct": 5.0,
         "references": (
-            {"label": "Martin & Moyce 1952 (n²=2, a=2.25 in)", "file": "validation/martin_moyce1952_surge_front_pysph.csv",
+            {"label": "Martin & Moyce 1952 (n^2 = 2, a = 2.25 in)", "file": "validation/martin_moyce1952_surge_front_pysph.csv",
              "series": "n2_2_a2p25in", "T": "T_t_sqrt_2g_over_a", "Z": "Z_z_over_a", "marker": "o", "color": "k"},
             {"label": "Koshizuka & Oka 1996", "file": "validation/koshizuka_oka1996_surge_front_pysph.csv",
              "T": "T_t_sqrt_2g_over_L", "Z": "Z_z_over_L", "marker": "s", "color": "tab:blue"},
         ),
     },
-    notes=("Frames every 0.005 s (override time.output_interval=0.005) so the front is sampled every ΔT ≈ 0.06.",),
 )
 
 STOKER_TIMES = (1.0, 1.5)

@@ -59,7 +59,7 @@ def json_summary(results: list[ProblemResult]) -> dict:
 
 def write_json(results: list[ProblemResult], path: Path) -> None:
     """Write :func:`json_summary` atomically (indent 2, strict JSON)."""
-    atomic_write_text(Path(path), json.dumps(json_summary(results), indent=2, allow_nan=False) + "\n")
+    atomic_write_text(Path(path), json.dumps(json_summary(results), indent=2, allow_nan=False, ensure_ascii=False) + "\n")
 
 
 # --------------------------------------------------------------------------- figures
@@ -68,7 +68,7 @@ def write_json(results: list[ProblemResult], path: Path) -> None:
 def draw_panel(panel: Panel, path: Path, dpi: int = 130) -> None:
     """Save one figure (atomically): particles coloured (walls grey), reference lines, markers."""
     long = panel.xlim is not None and panel.ylim is not None and \
-        (panel.xlim[1] - panel.xlim[0]) > 6 * (panel.ylim[1] - panel.ylim[0]) and not panel.equal
+        (panel.xlim[1] - panel.xlim[0]) > 3 * (panel.ylim[1] - panel.ylim[0])
     fig = Figure(figsize=(12, 3.6) if long else (8, 5), layout="constrained")
     FigureCanvasAgg(fig)
     ax = fig.add_subplot()
@@ -86,7 +86,7 @@ def draw_panel(panel: Panel, path: Path, dpi: int = 130) -> None:
                              rasterized=True)
             fig.colorbar(pts, ax=ax, label=sc.get("clabel", ""), shrink=0.85, pad=0.01)
         else:
-            ax.scatter(sc["x"], sc["y"], s=max(s, 2.0), c="tab:blue", linewidths=0, alpha=0.5, label="SPH particles",
+            ax.scatter(sc["x"], sc["y"], s=max(s, 8.0), c="tab:blue", linewidths=0, alpha=0.5, label="SPH particles",
                        rasterized=True)
     for ln in panel.lines:
         kw = {k: v for k, v in ln.items() if k not in ("x", "y", "label")}

@@ -509,7 +509,8 @@ def score_surge(run_dir: Path, problem: "Problem", n: int = N_STATIONS):
     T, Z, geo = surge_front_series(run_dir)
     window = tuple(prm["window"])
     metrics, lines = [], [{"x": T, "y": Z, "label": "SPH front", "color": "crimson", "lw": 1.5}]
-    notes = [f"front = max x of the fluid + Δl/2 over {T.size} frames; Z = x/L, T = t√(2g/L), L = {geo['L']:.4g} m; "
+    dT = float(np.median(np.diff(T))) if T.size > 1 else float("nan")
+    notes = [f"front = max x of the fluid + Δl/2 over {T.size} frames (every ΔT ≈ {dT:.2g}); Z = x/L, T = t√(2g/L), L = {geo['L']:.4g} m; "
              f"pass = max relative error over the reference points with T ∈ [{window[0]:g}, {window[1]:g}] ≤ "
              f"{prm['max_rel_err_pct']:g} % (mpe_pct is the mean, the max is in the detail); rmse_m = L·RMS(ΔZ)."]
     for ref in prm["references"]:
@@ -539,7 +540,7 @@ def score_hydrostatic(run_dir: Path, problem: "Problem", n: int = N_STATIONS):
     cfg = read_run_config(run_dir)
     frames = frame_times(run_dir)
     if not frames:
-        return [Metric("ρ0 g (H − z) / SPH pressure", None, float("nan"), float("nan"))], [], ["no frames"]
+        return [Metric("rho0 g (H - z) / SPH pressure", None, float("nan"), float("nan"))], [], ["no frames"]
     _, t, path = frames[-1]
     f = read_frame(path)
     H = float(_cfg_get(cfg, "fluid.0.max", [0.0, 0.3])[-1])
@@ -553,7 +554,7 @@ def score_hydrostatic(run_dir: Path, problem: "Problem", n: int = N_STATIONS):
     p = np.asarray(f["pressure"])[fluid]
     depth = H - z0
     r, m, used = hydrostatic_errors(z, p, depth, rho0, g, z_max=depth - margin * dx)
-    metrics = [Metric("ρ0 g (H − z) / SPH pressure", t, r, m, n_points=used,
+    metrics = [Metric("rho0 g (H - z) / SPH pressure", t, r, m, n_points=used,
                       detail=f"last frame t = {_fmt_t(t)} s; {used} fluid particles more than {margin:g} Δl below "
                              f"H = {depth:g} m; rmse_m is the RMS pressure-head error")]
     zz = np.linspace(0.0, depth, 50)

@@ -1,0 +1,309 @@
+"""floodsph.validation: scoring measures on synthetic data, the jet spread, the report writer, the
+problem specs, and two coarse end-to-end ``floodsph validate`` runs through floodsph.cli.main."""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import io
+import json
+import math
+from pathlib import Path
+
+import numba
+import numpy as np
+import pytest
+
+from floodsph.analysis.metrics import stations
+from floodsph.analysis.references import load_reference_csv
+from floodsph.particles import KIND_BUFFER, KIND_FLUID, KIND_WALL
+from floodsph.validation.cli import add_validate_parser
+from floodsph.validation.jet import jet_spread, spread_any, surface_layer_mask
+from floodsph.validation.problems import PROBLEMS, reference_files
+from floodsph.validation.report import json_summary, write_report
+from floodsph.validation.scoring import (
+    JSON_METRIC_KEYS,
+    JSON_PROBLEM_KEYS,
+    Metric,
+    Panel,
+    ProblemResult,
+    hydrostatic_errors,
+    judge,
+    profile_errors,
+    spread_errors,
+    surge_errors,
+)
+
+
+@pytest.fixture(scope="module", autouse=True)
+def one_thread():
+    """Tiny runs: one Numba thread (threads gain nothing at ~500 particles and stall on a loaded
+    machine). Restored afterwards."""
+    before = numba.get_num_threads()
+    numba.set_num_threads(1)
+    yield
+    numba.set_num_threads(before)
+
+
+# ----------------------------------------------------------------------------- scoring measures
+
+
+def _synthetic_reference():
+    x_ref = np.linspace(0.0, 6.0, 1201)
+    h_ref = 0.02 + 0.08 * np.exp(-((x_ref - 3.0) / 0.4) ** 2)  # a mound on a 2 cm bed
+    return x_ref, h_ref
+
+
+def test_perfect_profile_scores_zero_and_passes():
+    x_ref, h_ref = _synthetic_reference()
+    x = stations(0.05, 5.95, 1000)
+    eta = np.interp(x, x_ref, h_ref)
+    r, m, used = profile_errors(x, eta, x_ref, h_ref)
+    assert r == pytest.approx(0.0, abs=1e-15) and m == pytest.approx(0.0, abs=1e-12)
+    assert used == 1000
+    assert judge(m, 12.0) is True and judge(m, 8.0) is True
+
+
+def test_ten_percent_high_profile_scores_mpe_ten_percent():
+    x_ref, h_ref = _synthetic_reference()
+    x = stations(0.05, 5.95, 1000)
+    h = np.interp(x, x_ref, h_ref)
+    r, m, _ = profile_errors(x, 1.1 * h, x_ref, h_ref)
+    assert m == pytest.approx(10.0, rel=1e-9)
+    assert r == pytest.approx(0.1 * math.sqrt(np.mean(h ** 2)), rel=1e-9)
+    assert judge(m, 12.0) is True and judge(m, 8.0) is False
+    assert judge(m, None) is None
+
+
+def test_dry_sph_station_fails_instead_of_being_dropped():
+    x_ref, h_ref = _synthetic_reference()
+    x = stations(0.05, 5.95, 100)
+    eta = np.interp(x, x_ref, h_ref)
+    eta[10] = np.nan
+    r, m, _ = profile_errors(x, eta, x_ref, h_ref)
+    assert math.isnan(r) and math.isnan(m) and judge(m, 12.0) is False
+
+
+def test_jet_spread_tolerance_is_twenty_percent_or_three_centimetres():
+    # small reference: 0.03 m dominates (0.03 / 0.0575 = 52 %)
+    err, pct, tol, ok = spread_errors(0.0575 + 0.029, 0.0575)
+    assert err == pytest.approx(0.029) and tol == pytest.approx(100 * 0.03 / 0.0575) and ok
+    assert not spread_errors(0.0575 + 0.031, 0.0575)[3]
+    # large reference: 20 % dominates
+    err, pct, tol, ok = spread_errors(0.2375 * 1.19, 0.2375)
+    assert tol == pytest.approx(20.0) and pct == pytest.approx(19.0) and ok
+    assert not spread_errors(0.2375 * 1.21, 0.2375)[3]
+    assert not spread_errors(float("nan"), 0.2375)[3]
+
+
+def test_surge_errors_mean_and_max_over_the_window():
+    T_ref = np.array([0.5, 0.9, 1.5, 2.0, 2.4, 3.0])
+    Z_ref = 1.0 + 0.5 * T_ref ** 2
+    T = np.linspace(0.0, 3.5, 200)
+    exact = surge_errors(T, 1.0 + 0.5 * T ** 2, T_ref, Z_ref, (0.8, 2.5), L=0.146)
+    assert exact["n"] == 4 and exact["max_pct"] < 0.1 and exact["mean_pct"] < 0.1
+    high = np.where(T < 2.2, 1.02, 1.06) * (1.0 + 0.5 * T ** 2)  # 2 % early, 6 % at T = 2.4
+    e = surge_errors(T, high, T_ref, Z_ref, (0.8, 2.5), L=0.146)
+    assert e["max_pct"] == pytest.approx(6.0, abs=0.1) and e["T_at_max"] == 2.4
+    assert e["mean_pct"] == pytest.approx((2 + 2 + 2 + 6) / 4, abs=0.1)
+    short = surge_errors(T[T < 1.0], Z_ref[:1].repeat((T < 1.0).sum()), T_ref, Z_ref, (0.8, 2.5))
+    assert math.isnan(short["max_pct"])  # SPH frames do not cover the window: fails, not ignored
+
+
+def test_hydrostatic_errors_exact_and_one_percent_high():
+    z = np.linspace(0.005, 0.295, 30)
+    p = 1000.0 * 9.81 * (0.3 - z)
+    r, m, n = hydrostatic_errors(z, p, 0.3, 1000.0, 9.81, z_max=0.27)
+    assert r == pytest.approx(0.0, abs=1e-12) and m == pytest.approx(0.0, abs=1e-12) and n == int((z < 0.27).sum())
+    r, m, _ = hydrostatic_errors(z, 1.01 * p, 0.3, 1000.0, 9.81)
+    assert m == pytest.approx(1.0)
+
+
+# ----------------------------------------------------------------------------- jet spread
+
+
+def test_jet_spread_on_a_hand_made_particle_set():
+    # free surface at 0.16 m, a bump to 0.17 m over the jet; layer 0.03 m below it counts
+    x_eta = np.linspace(0.0, 1.2, 121)
+    eta = 0.16 + 0.01 * np.exp(-((x_eta - 0.6) / 0.05) ** 2)
+    pos = np.array([
+        [0.60, 0.165],  # dyed, at the surface over the jet            → |dx| 0
+        [0.75, 0.14],   # dyed, 0.02 below the surface                 → 0.15
+        [0.42, 0.135],  # dyed, 0.025 below the surface, left          → 0.18  (the spread)
+        [0.95, 0.05],   # dyed but deep (0.11 below the surface)       → only spread_any
+        [0.20, 0.155],  # at the surface but not dyed
+        [1.00, 0.158],  # dyed buffer particle (not fluid)
+        [0.10, 0.159],  # dyed wall particle (not fluid)
+    ])
+    tracer = np.array([1, 1, 1, 1, 0, 1, 1], dtype=np.int16)
+    kind = np.array([KIND_FLUID] * 5 + [KIND_BUFFER, KIND_WALL], dtype=np.int8)
+    mask = surface_layer_mask(pos, tracer, kind, x_eta, eta, layer=0.03)
+    assert mask.tolist() == [True, True, True, False, False, False, False]
+    assert jet_spread(pos, tracer, kind, x_eta, eta) == pytest.approx(0.18)
+    assert spread_any(pos, tracer, kind) == pytest.approx(0.35)
+    # a thinner layer drops the particle 0.025 below the surface
+    assert jet_spread(pos, tracer, kind, x_eta, eta, layer=0.022) == pytest.approx(0.15)
+    # no dye at the surface yet: NaN
+    assert math.isnan(jet_spread(pos, np.zeros(7, dtype=np.int16), kind, x_eta, eta))
+    # a dry (NaN) stretch of the profile excludes the particles under it
+    eta_dry = np.where(x_eta < 0.5, np.nan, eta)
+    assert jet_spread(pos, tracer, kind, x_eta, eta_dry) == pytest.approx(0.15)
+
+
+# ----------------------------------------------------------------------------- problem specs
+
+
+def test_every_problem_reference_file_is_packaged_with_its_columns():
+    for name, problem in PROBLEMS.items():
+        if problem.skip_reason:
+            assert problem.case is None
+            continue
+        for f in reference_files(problem):
+            _, cols = load_reference_csv(f)
+            assert cols, f
+        for ref in problem.references:
+            for t, f in ref.files.items():
+                assert t in problem.times, (name, t)
+                cols = load_reference_csv(f)[1]
+                assert ref.column in cols and ref.x_column in cols, (name, f)
+            if ref.tolerance_mpe_pct is not None:
+                assert ref.judged_method in ref.methods
+        if problem.baseline is not None:
+            assert set(problem.baseline.files) == set(problem.times)
+    jet = PROBLEMS["jet-tank"].params
+    cols = load_reference_csv(jet["reference_file"])[1]
+    assert np.allclose(cols["time"], PROBLEMS["jet-tank"].times)
+    assert {p.references[0].tolerance_mpe_pct for p in (PROBLEMS["inflow-wetbed"], PROBLEMS["dambreak-inflow"],
+                                                        PROBLEMS["dambreak-wetbed"])} == {12.0, 8.0, 4.0}
+    assert PROBLEMS["lobovsky"].skip_reason
+
+
+def test_validate_parser_registers_the_documented_options():
+    p = argparse.ArgumentParser(prog="floodsph")
+    add_validate_parser(p.add_subparsers(dest="command"))
+    a = p.parse_args(["validate", "jet-tank", "hydrostatic", "--dx", "0.01", "--out", "r", "--json", "v.json"])
+    assert a.names == ["jet-tank", "hydrostatic"] and a.dx == 0.01 and a.out == Path("r") and a.json == Path("v.json")
+    a = p.parse_args(["validate", "--score-only", "runs/v"])
+    assert a.names == [] and a.score_only == Path("runs/v") and callable(a.func)
+
+
+# ----------------------------------------------------------------------------- report writer
+
+
+def _fake_results() -> list[ProblemResult]:
+    x = np.linspace(0.0, 1.0, 20)
+    panel = Panel(filename="fake_t1.png", title="fake", scatter={"x": x, "y": 0.1 * x, "c": x, "clabel": "speed [m/s]",
+                                                                  "cmap": "viridis", "dx": 0.05},
+                  lines=[{"x": x, "y": 0.1 + 0 * x, "label": "reference", "color": "k"}], xlim=(0, 1), ylim=(0, 0.2))
+    a = ProblemResult(name="alpha", title="A", dx=0.005, wall_time_s=12.5, tolerance="MPE ≤ 4 %",
+                      cost={"particles": 1000, "steps": 50, "wall_time_s": 12.5, "particle_steps_per_s": 4000.0},
+                      metrics=[Metric("ref A / SPH integral", 1.0, 0.003, 2.5, 4.0, True, 1000, study="study 1.34 %"),
+                               Metric("ref A / SPH threshold", 1.0, 0.004, float("nan"), None, None, 1000)],
+                      panels=[panel])
+    b = ProblemResult(name="beta", dx=0.01, wall_time_s=1.0,
+                      metrics=[Metric("ref B / SPH surge front", None, 0.01, 6.0, 5.0, False, 4, detail="max 7 %")])
+    c = ProblemResult(name="gamma", status="skipped", message="not yet set up")
+    return [a, b, c]
+
+
+def test_report_has_a_table_per_problem_and_json_has_exactly_the_keys(tmp_path):
+    results = _fake_results()
+    report = write_report(results, tmp_path / "rep", json_path=tmp_path / "v.json")
+    text = report.read_text(encoding="utf-8")
+    sections = text.split("\n## ")[1:]
+    assert [s.splitlines()[0] for s in sections] == ["Summary", "alpha", "beta", "gamma"]
+    for s in sections[1:3]:
+        assert "| time [s] | reference / scored |" in s
+    assert "study (CASES.md)" in sections[1] and "study 1.34 %" in sections[1]
+    assert "not yet set up" in sections[3] and "| time [s]" not in sections[3]
+    assert "**FAIL**" in sections[2] and "**pass**" in sections[1]
+    assert (tmp_path / "rep" / "figures" / "fake_t1.png").stat().st_size > 1000
+    assert "](figures/fake_t1.png)" in sections[1]
+    data = json.loads((tmp_path / "v.json").read_text(encoding="utf-8"))
+    assert list(data) == ["problems"]
+    assert [p["name"] for p in data["problems"]] == ["alpha", "beta"]  # the skipped one is left out
+    for p in data["problems"]:
+        assert tuple(p) == JSON_PROBLEM_KEYS == ("name", "dx", "wall_time_s", "metrics")
+        for m in p["metrics"]:
+            assert tuple(m) == JSON_METRIC_KEYS == ("reference", "time", "rmse_m", "mpe_pct", "tolerance_mpe_pct",
+                                                    "passed")
+    a, b = data["problems"]
+    assert a["metrics"][1]["mpe_pct"] is None and a["metrics"][1]["passed"] is None  # NaN → null
+    assert b["metrics"][0]["time"] is None and b["metrics"][0]["passed"] is False
+    assert json_summary(results) == data
+
+
+# ----------------------------------------------------------------------------- end to end
+
+
+def run_cli(argv) -> tuple[int, str, str]:
+    from floodsph.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = main([str(a) for a in argv])
+    return code, out.getvalue(), err.getvalue()
+
+
+def test_floodsph_cli_has_the_validate_command():
+    from floodsph.cli import build_parser
+
+    a = build_parser().parse_args(["validate", "hydrostatic"])
+    assert a.names == ["hydrostatic"]
+
+
+@pytest.fixture(scope="module")
+def e2e(tmp_path_factory):
+    root = tmp_path_factory.mktemp("validate")
+    results = {}
+    for name, dx in (("hydrostatic", 0.02), ("dambreak-dry", 0.0146)):
+        out = root / name
+        code, stdout, stderr = run_cli(["validate", name, "--dx", dx, "--out", out, "--json", out / "v.json",
+                                        "--no-progress"])
+        results[name] = (code, stdout, stderr, out)
+    return results
+
+
+def test_validate_hydrostatic_end_to_end(e2e):
+    code, stdout, stderr, out = e2e["hydrostatic"]
+    assert code == 0, stderr  # report-only: nothing judged, nothing failed
+    data = json.loads((out / "v.json").read_text(encoding="utf-8"))
+    (p,) = data["problems"]
+    assert p["name"] == "hydrostatic" and p["dx"] == pytest.approx(0.02) and p["wall_time_s"] > 0
+    (m,) = p["metrics"]
+    assert m["passed"] is None and m["tolerance_mpe_pct"] is None
+    assert m["mpe_pct"] < 3.0 and m["rmse_m"] < 0.01  # pressure within a few % of ρ g (H − z)
+    text = (out / "report.md").read_text(encoding="utf-8")
+    assert "## hydrostatic" in text and "particle-steps/s" in text
+    assert (out / "figures" / "hydrostatic_pressure.png").is_file()
+    assert (out / "hydrostatic" / "summary.json").is_file()
+
+
+def test_validate_dambreak_dry_end_to_end_and_rescore(e2e, tmp_path):
+    code, stdout, stderr, out = e2e["dambreak-dry"]
+    assert code in (0, 1), stderr
+    data = json.loads((out / "v.json").read_text(encoding="utf-8"))
+    (p,) = data["problems"]
+    refs = [m["reference"] for m in p["metrics"]]
+    assert len(refs) == 2 and refs[0].startswith("Martin & Moyce") and refs[1].startswith("Koshizuka & Oka")
+    for m in p["metrics"]:
+        assert m["tolerance_mpe_pct"] == 5.0 and isinstance(m["passed"], bool) and m["time"] is None
+        assert 0.0 <= m["mpe_pct"] < 15.0  # Δl = L/10: close to the experiments, not necessarily within 5 %
+    assert (code == 0) == all(m["passed"] for m in p["metrics"])
+    assert (out / "figures" / "dambreak-dry_front.png").is_file()
+    # --score-only rescoring of the same run folders gives the same numbers without running
+    code2, _, stderr2 = run_cli(["validate", "dambreak-dry", "--score-only", out, "--out", tmp_path / "re",
+                                 "--json", tmp_path / "re.json", "--no-figures"])
+    assert code2 == code, stderr2
+    again = json.loads((tmp_path / "re.json").read_text(encoding="utf-8"))
+    assert again == data
+    assert (tmp_path / "re" / "report.md").is_file()
+
+
+def test_validate_unknown_name_and_missing_run(tmp_path):
+    code, _, err = run_cli(["validate", "no-such-problem", "--out", tmp_path])
+    assert code == 2 and "unknown validation problem" in err
+    code, out, _ = run_cli(["validate", "jet-tank", "lobovsky", "--score-only", tmp_path / "nothing", "--out", tmp_path])
+    assert code == 1
+    text = (tmp_path / "report.md").read_text(encoding="utf-8")
+    assert "no run folder" in text and "not yet set up" in text
