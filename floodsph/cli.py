@@ -1,4 +1,4 @@
-"""Command line: floodsph run | cases | profile | bench."""
+"""Command line: floodsph run | cases | profile | bench | validate."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from .config.errors import CaseConfigError
+from .validation.cli import add_validate_parser
 
 EXIT_BAD_INPUT = 2
 EXIT_UNSTABLE = 3
@@ -127,6 +128,8 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--scaling-csv", default="bench_scaling.csv", help="CSV of --scaling (default bench_scaling.csv)")
     b.add_argument("--scaling-png", default="bench_scaling.png", help="plot of --scaling (default bench_scaling.png)")
     b.set_defaults(func=_cmd_bench)
+
+    add_validate_parser(sub)
     return p
 
 

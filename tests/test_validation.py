@@ -156,8 +156,9 @@ def test_jet_spread_on_a_hand_made_particle_set():
 def test_every_problem_reference_file_is_packaged_with_its_columns():
     for name, problem in PROBLEMS.items():
         if problem.skip_reason:
-            assert problem.case is None
+            assert problem.case is None and problem.score is None
             continue
+        assert callable(problem.scorer())
         for f in reference_files(problem):
             _, cols = load_reference_csv(f)
             assert cols, f

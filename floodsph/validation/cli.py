@@ -7,8 +7,7 @@ import sys
 import traceback
 from pathlib import Path
 
-from floodsph.validation.problems import PROBLEMS, Problem
-from floodsph.validation.scoring import N_STATIONS, ProblemResult, run_cost
+from floodsph.validation.problems import N_STATIONS, PROBLEMS, Problem
 
 DEFAULT_OUT = Path("runs") / "validation"
 EXIT_OK = 0
@@ -34,9 +33,11 @@ def _run_problem(problem: Problem, run_dir: Path, dx, overrides, progress: bool,
 
 
 def score_problem(problem: Problem, run_dir: Path, n: int = N_STATIONS, status: str = "ok",
-                  message: str = "") -> ProblemResult:
-    """Score an existing run folder for ``problem`` (nothing is run)."""
+                  message: str = ""):
+    """Score an existing run folder for ``problem`` (nothing is run); returns a
+    :class:`floodsph.validation.scoring.ProblemResult`."""
     from floodsph.analysis.profile import read_run_config
+    from floodsph.validation.scoring import ProblemResult, run_cost
 
     run_dir = Path(run_dir)
     res = ProblemResult(name=problem.name, title=problem.title, status=status, message=message,
@@ -60,7 +61,7 @@ def score_problem(problem: Problem, run_dir: Path, n: int = N_STATIONS, status: 
         res.notes.append(f"run status: {res.cost.get('status')} {res.cost.get('message') or ''}".strip())
     res.notes.extend(problem.notes)
     try:
-        metrics, panels, notes = problem.score(run_dir, problem, n)
+        metrics, panels, notes = problem.scorer()(run_dir, problem, n)
     except Exception as exc:  # one broken problem must not lose the others' report
         traceback.print_exc(file=sys.stderr)
         res.status, res.message = "error", f"scoring failed: {exc!r}"
@@ -72,7 +73,7 @@ def score_problem(problem: Problem, run_dir: Path, n: int = N_STATIONS, status: 
 
 def validate(names=None, out: Path | None = None, dx: float | None = None, json_path: Path | None = None,
              score_only: Path | None = None, overrides=(), progress: bool = True, n: int = N_STATIONS,
-             figures: bool = True, log=print) -> tuple[list[ProblemResult], Path, int]:
+             figures: bool = True, log=print) -> tuple[list, Path, int]:
     """Run (unless ``score_only``) and score the named problems (all by default), write the report.
 
     Runs go to ``out/<name>`` (``out`` default ``runs/validation``); with ``score_only`` the run
@@ -80,6 +81,7 @@ def validate(names=None, out: Path | None = None, dx: float | None = None, json_
     ``score_only``). Returns (results, report path, exit code: 0 all judged metrics pass, 1 one
     failed or a run is missing, 2 bad input, 3 a run went unstable)."""
     from floodsph.validation.report import write_report
+    from floodsph.validation.scoring import ProblemResult
 
     names = list(names) if names else list(PROBLEMS)
     unknown = [nm for nm in names if nm not in PROBLEMS]
@@ -88,7 +90,7 @@ def validate(names=None, out: Path | None = None, dx: float | None = None, json_
     if out is None:
         out = Path(score_only) if score_only is not None else DEFAULT_OUT
     out = Path(out)
-    results: list[ProblemResult] = []
+    results: list = []
     for name in names:
         problem = PROBLEMS[name]
         if problem.skip_reason:

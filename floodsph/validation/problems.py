@@ -7,11 +7,12 @@ with ``tolerance_mpe_pct = None`` is reported, not judged.
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from floodsph.validation import scoring
+N_STATIONS = 1000  #: stations per profile (the study's N)
 
 
 @dataclass(frozen=True)
@@ -61,13 +62,15 @@ class Baseline:
 
 @dataclass(frozen=True)
 class Problem:
-    """One validation problem: the built-in ``case`` run (with ``overrides``), scored by ``score``
-    (run_dir, problem, n) → (metrics, panels, notes). ``skip_reason`` marks one not set up yet."""
+    """One validation problem: the built-in ``case`` run (with ``overrides``), scored by the
+    function ``score`` of :mod:`floodsph.validation.scoring` (named, so that importing the specs
+    stays cheap): (run_dir, problem, n) → (metrics, panels, notes). ``skip_reason`` marks one
+    not set up yet."""
 
     name: str
     title: str
     case: str | None
-    score: Callable | None
+    score: str | None
     times: tuple[float, ...] = ()
     references: tuple[ProfileRef, ...] = ()
     baseline: Baseline | None = None
@@ -79,6 +82,12 @@ class Problem:
     notes: tuple[str, ...] = ()
     color_by: str = "speed"
     skip_reason: str | None = None
+
+    def scorer(self) -> Callable:
+        """The scoring function named by ``score``."""
+        if self.score is None:
+            raise ValueError(f"problem {self.name!r} has no scorer ({self.skip_reason or 'not set up'})")
+        return getattr(importlib.import_module("floodsph.validation.scoring"), self.score)
 
 
 def _files(pattern: str, times) -> dict[float, str]:
@@ -103,7 +112,7 @@ DAMBREAK_WETBED = Problem(
     name="dambreak-wetbed",
     title="Dam break over a wet bed (study case 1, Kocaman & Ozmen-Cagatay 2015 geometry)",
     case="dambreak-wetbed",
-    score=scoring.score_profiles,
+    score="score_profiles",
     times=WETBED_TIMES,
     references=(
         ProfileRef("interFoam 10 mm", "eta_integral", _files("vof/dambreak_wetbed_kocaman_t{t}.csv", WETBED_TIMES),
@@ -136,7 +145,7 @@ JET_TANK = Problem(
     name="jet-tank",
     title="Vertical jet into a tank (study case 2, Espa & Frattini 2002, reconstructed set-up)",
     case="jet-tank",
-    score=scoring.score_jet,
+    score="score_jet",
     times=(0.84, 1.40, 1.96, 2.52),
     tolerance="|spread − interFoam| ≤ max(20 % of interFoam, 0.03 m) at each time",
     params={
@@ -166,7 +175,7 @@ INFLOW_WETBED = Problem(
     name="inflow-wetbed",
     title="Upward inflow from a bed slot into a wet bed (study case 3)",
     case="inflow-wetbed",
-    score=scoring.score_profiles,
+    score="score_profiles",
     times=INFLOW_TIMES,
     references=(
         ProfileRef("interFoam 5 mm", "eta_integral", _files("vof/wetbed_inflow_t{t}.csv", INFLOW_TIMES),
@@ -185,7 +194,7 @@ DAMBREAK_INFLOW = Problem(
     name="dambreak-inflow",
     title="Dam break meeting a bottom inflow (study case 4)",
     case="dambreak-inflow",
-    score=scoring.score_profiles,
+    score="score_profiles",
     times=INFLOW_TIMES,
     references=(
         ProfileRef("interFoam 5 mm", "eta_integral", _files("vof/dambreak_inflow_t{t}.csv", INFLOW_TIMES),
@@ -206,7 +215,7 @@ DAMBREAK_DRY = Problem(
     name="dambreak-dry",
     title="Dry dam break: surge front vs Martin & Moyce (1952) and Koshizuka & Oka (1996)",
     case="dambreak-dry",
-    score=scoring.score_surge,
+    score="score_surge",
     tolerance="max relative error of the front Z(T) ≤ 5 % over the reference points with T ∈ [0.8, 2.5]",
     overrides=("time.output_interval=0.005",),  # front sampled every ΔT ≈ 0.06
     params={
@@ -226,7 +235,7 @@ DAMBREAK_STOKER = Problem(
     name="dambreak-stoker",
     title="Wet-bed dam break vs Stoker (1957)",
     case="dambreak-stoker",
-    score=scoring.score_profiles,
+    score="score_profiles",
     times=STOKER_TIMES,
     references=(ProfileRef("Stoker (1957)", "depth", stoker=(0.25, 0.025, 3.0), style=STOKER_STYLE),),
     tolerance="report only",
@@ -239,7 +248,7 @@ HYDROSTATIC = Problem(
     name="hydrostatic",
     title="Hydrostatic tank: pressure vs ρ0 g (H − z)",
     case="hydrostatic",
-    score=scoring.score_hydrostatic,
+    score="score_hydrostatic",
     tolerance="report only",
     params={"surface_margin_dx": 3.0},
 )

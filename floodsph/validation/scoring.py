@@ -49,11 +49,11 @@ from floodsph.analysis.surface import free_surface_profile
 from floodsph.output.reader import frame_at_time, frame_times, read_frame
 from floodsph.particles import KIND_FLUID, KIND_WALL
 from floodsph.validation.jet import jet_spread, spread_any
+from floodsph.validation.problems import N_STATIONS
 
 if TYPE_CHECKING:  # pragma: no cover
     from floodsph.validation.problems import Problem, ProfileRef
 
-N_STATIONS = 1000  #: stations per profile (the study's N)
 FRAME_TOL_S = 1e-6  #: a frame counts as "at t" within this many seconds
 JSON_METRIC_KEYS = ("reference", "time", "rmse_m", "mpe_pct", "tolerance_mpe_pct", "passed")
 JSON_PROBLEM_KEYS = ("name", "dx", "wall_time_s", "metrics")
