@@ -151,3 +151,33 @@ def test_open_boundary_case_smoke_run(name):
     sim = Simulation(case)
     sim.run()
     assert sim.stats.status == "completed" and sim.stats.steps > 3
+
+
+def test_backflow_into_an_inlet_leaves_the_domain_and_keeps_the_buffer_lattice():
+    """A fluid particle entering an inlet buffer is removed (mass out of that inlet); one entering
+    an outlet buffer joins it. Either way the books balance and the inlet lattice keeps its size."""
+    from floodsph.physics.open_bc import OpenBoundaries
+
+    cfg = _tank_with_slot(dx=0.01, u=0.2, t_end=0.1)
+    outlet = {"name": "drain", "kind": "outlet", "start": [0.5, 0.0], "end": [0.6, 0.0], "normal": [0.0, 1.0],
+              "density": {"mode": "hydrostatic", "water_level": 0.1}}
+    cfg["open_boundary"].append(outlet)
+    cfg["wall"][0]["openings"].append({"start": [0.5, 0.0], "end": [0.6, 0.0]})
+    case = build_case(validate_config(cfg))
+    p = case.particles
+    obc = OpenBoundaries(case.zones, case.constants)
+    n0 = p.n
+    inlet_buffer = int(np.count_nonzero((p.kind[:n0] == KIND_BUFFER) & (p.zone[:n0] == 0)))
+    outlet_buffer = int(np.count_nonzero((p.kind[:n0] == KIND_BUFFER) & (p.zone[:n0] == 1)))
+    fluid = np.flatnonzero(p.kind[:n0] == KIND_FLUID)
+    a, b = fluid[0], fluid[1]
+    p.pos[a] = [0.3, -0.004]  # inside the inlet's buffer band
+    p.pos[b] = [0.55, -0.004]  # inside the outlet's buffer band
+    m_fluid = p.fluid_mass()
+    obc.update(p)
+    n = p.n
+    assert p.kind[a] == KIND_DEAD and p.kind[b] == KIND_BUFFER and p.zone[b] == 1
+    assert np.count_nonzero((p.kind[:n] == KIND_BUFFER) & (p.zone[:n] == 0)) == inlet_buffer
+    assert np.count_nonzero((p.kind[:n] == KIND_BUFFER) & (p.zone[:n] == 1)) == outlet_buffer + 1
+    assert obc.mass_out[0] == p.mass[a] and obc.mass_out[1] == p.mass[b]
+    assert p.fluid_mass() == pytest.approx(m_fluid - obc.mass_out.sum(), abs=1e-12)

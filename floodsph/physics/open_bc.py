@@ -5,7 +5,8 @@ forces are evaluated; after the step an inlet buffer particle that crossed the b
 fluid (tagged with the inlet's tracer) and a new buffer particle appears one buffer width behind
 it, a fluid particle entering a buffer becomes a buffer particle of that zone, and a buffer
 particle leaving the buffer's outer edge is deleted. Everything stays inside the fixed-capacity
-arrays; the mass crossing each zone is accumulated for the mass balance.
+arrays; the mass crossing each zone is accumulated for the mass balance. Fluid flowing back into
+an inlet's buffer leaves the domain there (the buffer keeps its lattice of particles).
 """
 
 from __future__ import annotations
@@ -97,8 +98,12 @@ def update_buffers(pos, vel, rho, mass, kind, zone, tracer, ident, n, next_id,
                     for k in range(dim):
                         s += (pos[a, k] - origin[zi, k]) * tangent[zi, k]
                     if 0.0 <= s <= length[zi]:
-                        kind[a] = KIND_BUFFER
-                        zone[a] = zi
+                        # outlet: the particle joins the buffer and drifts out with it; inlet
+                        # (backflow): it leaves the domain, so the inlet's buffer lattice keeps its
+                        # particle count (a buffer member would be re-emitted with a replacement,
+                        # raising the inflow above the imposed flux)
+                        kind[a] = KIND_DEAD if is_inlet[zi] else KIND_BUFFER
+                        zone[a] = -1 if is_inlet[zi] else zi
                         mass_out[zi] += mass[a]
                         break
     return m, next_id, overflow
