@@ -246,64 +246,6 @@ def extrapolate_buffer(
             method_used[p] = 1
 
 
-@njit(parallel=True, fastmath=True, cache=True)
-def ghost_determinants(pos, mass, rho, kind, n, xg, cell_start, origin, inv_cell, nx, n1, n2, kern, det, n_nb):
-    """Diagnostic: |det Â| and the fluid-neighbour count at arbitrary nodes ``xg`` (m, 2) (2D).
-
-    Same assembly as :func:`extrapolate_buffer` (used to choose ``det_min``).
-    """
-    h = kern[0]
-    inv_h = kern[1]
-    alpha_d = kern[2]
-    fac_grad = kern[3]
-    support2 = 4.0 * h * h
-    for g in prange(xg.shape[0]):
-        a00 = 0.0
-        a01 = 0.0
-        a02 = 0.0
-        a10 = 0.0
-        a11 = 0.0
-        a12 = 0.0
-        a20 = 0.0
-        a21 = 0.0
-        a22 = 0.0
-        cnt = 0
-        i0 = cell_coord(xg[g, 0], origin[0], inv_cell, nx)
-        i1 = cell_coord(xg[g, 1], origin[1], inv_cell, n1)
-        lo0 = max(i0 - 1, 0)
-        hi0 = min(i0 + 1, nx - 1)
-        for j1 in range(max(i1 - 1, 0), min(i1 + 1, n1 - 1) + 1):
-            row = j1 * nx
-            for j in range(cell_start[row + lo0], cell_start[row + hi0 + 1]):
-                if kind[j] != KIND_FLUID:
-                    continue
-                d0 = pos[j, 0] - xg[g, 0]
-                d1 = pos[j, 1] - xg[g, 1]
-                r2 = d0 * d0 + d1 * d1
-                if r2 >= support2:
-                    continue
-                cnt += 1
-                vj = mass[j] / rho[j]
-                w = vj * wendland_w(r2, inv_h, alpha_d)
-                fh = -vj * wendland_f(r2, inv_h, fac_grad) * h
-                gx = fh * d0
-                gz = fh * d1
-                xi = d0 * inv_h
-                zi = d1 * inv_h
-                a00 += w
-                a01 += xi * w
-                a02 += zi * w
-                a10 += gx
-                a11 += xi * gx
-                a12 += zi * gx
-                a20 += gz
-                a21 += xi * gz
-                a22 += zi * gz
-        d = a00 * (a11 * a22 - a12 * a21) + a01 * (a12 * a20 - a10 * a22) + a02 * (a10 * a21 - a11 * a20)
-        det[g] = abs(d)
-        n_nb[g] = cnt
-
-
 class BufferExtrapolator:
     """Sets the extrapolated density/velocity of open-boundary buffer particles (2D).
 
