@@ -76,6 +76,8 @@ def run_case(source, out: Path | None = None, dx: float | None = None, t_end: fl
     c = case.constants
     p = case.particles
     log(f"floodsph: case '{cfg.case.name}' → {run_dir}")
+    for warning in case.warnings:
+        log(f"  warning: {warning}")
     log(f"  {p.count(KIND_FLUID)} fluid + {p.count(KIND_WALL)} wall particles, dx = {c.dx:g} m, "
         f"h = {c.h:.4g} m, c0 = {c.c0:.4g} m/s, α = {c.alpha:g}, density diffusion: {c.density_diffusion}")
     callbacks = []

@@ -222,6 +222,7 @@ class Simulation:
             "c0_ms": c.c0,
             "mass_initial_kg": self.mass_initial_kg,
             "mass_final_kg": p.fluid_mass(),
+            "warnings": list(getattr(self.case, "warnings", [])),
             "mass_in_kg": self.mass_in_kg,
             "mass_out_kg": self.mass_out_kg,
             "particles_buffer": p.count(KIND_BUFFER),

@@ -167,3 +167,11 @@ def test_three_dimensional_box():
     assert case.particles.count(KIND_FLUID) == 1000
     assert case.particles.count(KIND_WALL) == 14 * 14 * 22 - 10 * 10 * 20
     assert np.allclose(case.particles.mass, 1000.0 * DX**3)
+
+
+def test_a_box_that_is_not_a_whole_number_of_dx_is_reported():
+    from floodsph.config.load import load_case_config
+
+    coarse = build_case(load_case_config("dambreak-wetbed", dx=0.01))
+    assert any("fluid[1]" in w and "0.025 m along axis 1" in w and "0.02 m" in w for w in coarse.warnings)
+    assert build_case(load_case_config("dambreak-wetbed", dx=0.005)).warnings == []

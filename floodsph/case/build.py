@@ -34,6 +34,7 @@ class Case:
     domain_max: np.ndarray
     depth_max: float
     zones: list[OpenBoundaryZone] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
 
 
 def fluid_positions(cfg: CaseConfig, i: int) -> np.ndarray:
@@ -42,6 +43,23 @@ def fluid_positions(cfg: CaseConfig, i: int) -> np.ndarray:
     if isinstance(f, FluidBox):
         return geo.box_lattice(f.min, f.max, dx)
     return geo.polygon_fill(f.vertices, cfg.domain.min, dx)
+
+
+def lattice_warnings(cfg: CaseConfig, tol: float = 0.01) -> list[str]:
+    """Fluid boxes whose extent is not a whole number of dx: the lattice rounds it (the depth of a
+    0.025 m tailwater at dx = 0.01 m becomes 0.02 m), which changes the problem being solved."""
+    out = []
+    dx = cfg.particles.dx
+    for i, f in enumerate(cfg.fluid):
+        if not isinstance(f, FluidBox):
+            continue
+        for axis, (lo, hi) in enumerate(zip(f.min, f.max)):
+            extent = hi - lo
+            got = round(extent / dx) * dx
+            if abs(got - extent) > tol * extent:
+                out.append(f"fluid[{i}]: extent {extent:g} m along axis {axis} is not a multiple of dx = {dx:g} m; "
+                           f"the particle lattice fills {got:g} m ({100 * (got - extent) / extent:+.0f} %)")
+    return out
 
 
 def wall_positions(cfg: CaseConfig, j: int) -> np.ndarray:
@@ -242,4 +260,4 @@ def build_case(cfg: CaseConfig) -> Case:
         zone=np.concatenate([np.full(nf + nw, -1, np.int16), zone_b]),
     )
     return Case(cfg, particles, const, np.asarray(cfg.domain.min, float), np.asarray(cfg.domain.max, float),
-                depth_max, zones)
+                depth_max, zones, lattice_warnings(cfg))
