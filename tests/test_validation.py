@@ -30,6 +30,8 @@ from floodsph.validation.scoring import (
     hydrostatic_errors,
     judge,
     profile_errors,
+    gauge_errors,
+    score_gauges,
     spread_errors,
     surge_errors,
 )
@@ -119,6 +121,62 @@ def test_hydrostatic_errors_exact_and_one_percent_high():
     assert m == pytest.approx(1.0)
 
 
+LOBOVSKY_CSV = "validation/lobovsky2014_dambreak_H300mm_water_levels.csv"
+
+
+def test_gauge_errors_rmse_as_percent_of_H():
+    T = np.linspace(0.0, 7.0, 141)
+    ref = np.clip(0.5 * np.sin(T), 0.0, None)
+    e = gauge_errors(T, ref, T, ref, 0.3, (0.0, 6.0))
+    assert e["n"] == int((T <= 6.0).sum()) and e["pct"] == pytest.approx(0.0, abs=1e-12)
+    e = gauge_errors(T, ref + 0.05, T, ref, 0.3, (0.0, 6.0))
+    assert e["pct"] == pytest.approx(5.0) and e["rmse_m"] == pytest.approx(0.015)
+    assert math.isnan(gauge_errors(T[T < 5.0], ref[T < 5.0], T, ref, 0.3)["pct"])  # SPH ends early: fails
+    hole = (ref + 0.0).copy()
+    hole[40] = np.nan
+    assert math.isnan(gauge_errors(T, hole, T, ref, 0.3)["pct"])
+
+
+def _synthetic_gauge_run(root: Path, shift_H: float = 0.0) -> Path:
+    """A fake run folder: config.toml of the lobovsky geometry and gauges/H1..H4.csv copied from the
+    first experimental column of each gauge (+ ``shift_H`` · H), sampled every 0.01 s."""
+    from floodsph.config.load import config_to_toml, load_case_config
+
+    run = root / f"run_{shift_H:g}"
+    (run / "gauges").mkdir(parents=True)
+    (run / "config.toml").write_text(config_to_toml(load_case_config("lobovsky")), encoding="utf-8")
+    cols = load_reference_csv(LOBOVSKY_CSV)[1]
+    H, g = 0.3, 9.81
+    t = np.arange(0.0, 1.05 + 1e-9, 0.01)
+    T = t * math.sqrt(g / H)
+    for gauge in ("H1", "H2", "H3", "H4"):
+        c = next(c for c in cols if f"_{gauge}_" in c)
+        eta = H * (np.interp(T, cols["t_sqrt_g_over_H"], cols[c]) + shift_H)
+        rows = "\n".join(f"{a:.10g},{b:.10g}" for a, b in zip(t, eta))
+        (run / "gauges" / f"{gauge}.csv").write_text(f"# fake gauge {gauge}\ntime_s,eta_m\n{rows}\n", encoding="utf-8")
+    return run
+
+
+def test_score_gauges_passes_a_copy_of_the_experiment_and_fails_twenty_percent_high(tmp_path):
+    problem = PROBLEMS["lobovsky"]
+    metrics, panels, notes = score_gauges(_synthetic_gauge_run(tmp_path), problem)
+    assert len(metrics) == 7  # H1: 1 repeat, H2..H4: 2 each
+    assert [p.filename for p in panels] == [f"lobovsky_H{i}.png" for i in range(1, 5)]
+    assert any("not a mean percentage error" in n for n in notes)
+    for m in metrics:
+        assert m.time is None and m.tolerance_mpe_pct == 10.0 and m.n_points > 100
+        assert m.mpe_pct == pytest.approx(100.0 * m.rmse_m / 0.3)
+    first = {m.reference.split(" / SPH gauge ")[1] for m in metrics if m.mpe_pct < 1.0}
+    assert first == {"H1 h", "H2 h", "H3 h", "H4 h"}  # the copied column: sampling error only
+    assert all(m.passed for m in metrics if m.mpe_pct < 1.0)
+    high, _, _ = score_gauges(_synthetic_gauge_run(tmp_path, 0.2), problem)
+    assert len(high) == 7 and not any(m.passed for m in high)
+    for m in high:
+        assert m.mpe_pct > 10.0
+    copied = [m for m in high if m.reference.split(" / ")[0].endswith(("H1_2_ETSIN01", "H2_3_ETSIN02"))]
+    assert all(m.mpe_pct == pytest.approx(20.0, abs=0.5) for m in copied)
+
+
 # ----------------------------------------------------------------------------- jet spread
 
 
@@ -176,7 +234,11 @@ def test_every_problem_reference_file_is_packaged_with_its_columns():
     assert np.allclose(cols["time"], PROBLEMS["jet-tank"].times)
     assert {p.references[0].tolerance_mpe_pct for p in (PROBLEMS["inflow-wetbed"], PROBLEMS["dambreak-inflow"],
                                                         PROBLEMS["dambreak-wetbed"])} == {12.0, 8.0, 4.0}
-    assert PROBLEMS["lobovsky"].skip_reason
+    lob = PROBLEMS["lobovsky"]
+    assert not lob.skip_reason and lob.case == "lobovsky" and lob.score == "score_gauges"
+    cols = load_reference_csv(lob.params["reference_file"])[1]
+    for g in lob.params["gauges"]:
+        assert any(f"_{g}_" in c for c in cols), g
 
 
 def test_validate_parser_registers_the_documented_options():
@@ -301,10 +363,29 @@ def test_validate_dambreak_dry_end_to_end_and_rescore(e2e, tmp_path):
     assert (tmp_path / "re" / "report.md").is_file()
 
 
+def test_validate_lobovsky_end_to_end(tmp_path):
+    out = tmp_path / "lob"
+    code, stdout, stderr = run_cli(["validate", "lobovsky", "--dx", 0.02, "--out", out, "--json", tmp_path / "v.json",
+                                    "--no-progress"])
+    assert code in (0, 1), stderr
+    data = json.loads((tmp_path / "v.json").read_text(encoding="utf-8"))
+    (p,) = data["problems"]
+    assert p["name"] == "lobovsky" and p["dx"] == pytest.approx(0.02) and len(p["metrics"]) >= 4
+    gauges = {m["reference"].split(" / SPH gauge ")[1] for m in p["metrics"]}
+    assert gauges == {"H1 h", "H2 h", "H3 h", "H4 h"}
+    for m in p["metrics"]:
+        assert m["time"] is None and m["tolerance_mpe_pct"] == 10.0 and isinstance(m["passed"], bool)
+        assert 0.0 <= m["mpe_pct"] < 25.0 and m["rmse_m"] == pytest.approx(0.003 * m["mpe_pct"])
+    assert (code == 0) == all(m["passed"] for m in p["metrics"])
+    for i in range(1, 5):
+        assert (out / "figures" / f"lobovsky_H{i}.png").is_file()
+    assert "## lobovsky" in (out / "report.md").read_text(encoding="utf-8")
+
+
 def test_validate_unknown_name_and_missing_run(tmp_path):
     code, _, err = run_cli(["validate", "no-such-problem", "--out", tmp_path])
     assert code == 2 and "unknown validation problem" in err
     code, out, _ = run_cli(["validate", "jet-tank", "lobovsky", "--score-only", tmp_path / "nothing", "--out", tmp_path])
     assert code == 1
     text = (tmp_path / "report.md").read_text(encoding="utf-8")
-    assert "no run folder" in text and "not yet set up" in text
+    assert text.count("no run folder") >= 2  # both missing (lobovsky is set up now, not skipped)

@@ -255,10 +255,22 @@ HYDROSTATIC = Problem(
 
 LOBOVSKY = Problem(
     name="lobovsky",
-    title="SPHERIC dam break, Lobovsky et al. (2014)",
-    case=None,
-    score=None,
-    skip_reason="not yet set up (no built-in case; reference data are packaged under validation/lobovsky2014_*)",
+    title="SPHERIC dam break, Lobovsky et al. (2014): water levels at gauges H1–H4",
+    case="lobovsky",
+    score="score_gauges",
+    tolerance="RMSE ≤ 10 % of H at every gauge up to t√(g/H) = 6",
+    params={
+        "reference_file": "validation/lobovsky2014_dambreak_H300mm_water_levels.csv",
+        "reference_label": "Lobovsky 2014",
+        "T_column": "t_sqrt_g_over_H",
+        "gauges": ("H1", "H2", "H3", "H4"),
+        "window": (0.0, 6.0),
+        "tolerance_pct": 10.0,
+    },
+    notes=(
+        "Experiment: H = 0.3 m, gauges at x = 0.3, 0.865, 1.114, 1.3625 m (TNL-SPH's 2D set-up of the case); "
+        "every experimental repeat of a gauge is scored separately.",
+    ),
 )
 
 PROBLEMS: dict[str, Problem] = {p.name: p for p in (

@@ -29,6 +29,13 @@ resolved ``config.toml``, ``summary.json``) and the packaged reference data
   than 3 Δl below the still-water depth H (the initial fluid box top), the pressure head error
   p/(ρ0 g) − (H − z): ``rmse_m`` its RMS [m of water], ``mpe_pct`` = 100 mean
   |p − ρ0 g (H − z)| / (ρ0 g (H − z)).
+- **Gauge water levels** (:func:`gauge_errors`, :func:`score_gauges`): each surface gauge's
+  ``time_s,eta_m`` CSV as T = t √(g/H), h/H (h = η − the fluid box's bottom, H the initial column
+  height, g the run's gravity); the SPH series is interpolated linearly in T at every sample of each
+  experimental column for that gauge with T in the window [0, 6] (NaN outside the SPH time range or
+  where the gauge read no surface: it fails). ``rmse_m`` = H · RMS(Δ h/H) [m]; ``mpe_pct`` =
+  100 · RMSE / H — the RMSE as a percentage of H, **not** a mean percentage error (the experiment's h
+  is 0 before the wave arrives); pass = 100 · RMSE / H ≤ 10 %; ``time`` is null (a window).
 """
 
 from __future__ import annotations
@@ -220,6 +227,39 @@ def surge_errors(T_sph, Z_sph, T_ref, Z_ref, window=(0.8, 2.5), L: float = 1.0) 
         "T_at_max": float(T[i_max]),
         "rmse_m": float(L * np.sqrt(np.mean((Zn - Zr) ** 2))),
     }
+
+
+def gauge_errors(T_sph, hH_sph, T_ref, hH_ref, H: float, window=(0.0, 6.0)) -> dict[str, Any]:
+    """Water-level errors of one SPH gauge series (T, h/H) against one experimental series over the
+    reference samples with T in ``window``: h/H of SPH interpolated linearly in T (NaN outside the
+    SPH time range). Returns {"n", "T", "ref", "num", "rmse_m" (= H · RMS of the h/H error),
+    "pct" (= 100 · RMSE / H), "max_abs_m", "T_at_max"}."""
+    T_sph, hH_sph = np.asarray(T_sph, float), np.asarray(hH_sph, float)
+    T_ref, hH_ref = np.asarray(T_ref, float), np.asarray(hH_ref, float)
+    use = (T_ref >= window[0]) & (T_ref <= window[1]) & np.isfinite(hH_ref)
+    T, r = T_ref[use], hH_ref[use]
+    if T_sph.size >= 2:
+        order = np.argsort(T_sph, kind="stable")
+        Ts, hs = T_sph[order], hH_sph[order]
+        num = np.interp(T, Ts, hs)
+        # a NaN sample poisons the points interpolated from it (np.interp would hide it partly)
+        bad = ~np.isfinite(hs)
+        if bad.any():
+            j = np.clip(np.searchsorted(Ts, T, side="right"), 1, Ts.size - 1)
+            num = np.where(bad[j] | bad[j - 1], np.nan, num)
+        num = np.where((T < Ts[0] - 1e-12) | (T > Ts[-1] + 1e-12), np.nan, num)
+    else:
+        num = np.full(T.shape, np.nan)
+    if T.size == 0:
+        return {"n": 0, "T": T, "ref": r, "num": num, "rmse_m": float("nan"), "pct": float("nan"),
+                "max_abs_m": float("nan"), "T_at_max": float("nan")}
+    err = num - r
+    rms = float(np.sqrt(np.mean(err ** 2)))
+    finite = np.isfinite(err)
+    i_max = int(np.argmax(np.where(finite, np.abs(err), np.inf)))
+    return {"n": int(T.size), "T": T, "ref": r, "num": num, "rmse_m": H * rms, "pct": 100.0 * rms,
+            "max_abs_m": float(H * np.abs(err[i_max])) if finite.all() else float("nan"),
+            "T_at_max": float(T[i_max])}
 
 
 def hydrostatic_errors(z, p, H: float, rho0: float, g: float, z_max: float | None = None) -> tuple[float, float, int]:
@@ -563,4 +603,71 @@ def score_hydrostatic(run_dir: Path, problem: "Problem", n: int = N_STATIONS):
                     scatter={"x": p, "y": z, "c": None, "clabel": "", "cmap": None, "dx": 0.0},
                     lines=[{"x": rho0 * g * (depth - zz), "y": zz, "label": "ρ0 g (H − z)", "color": "k"}])]
     notes = [f"H = {depth:g} m (the initial fluid depth), ρ0 = {rho0:g} kg/m³, g = {g:g} m/s²"]
+    return metrics, panels, notes
+
+
+def gauge_series(run_dir: Path, name: str) -> tuple[np.ndarray, np.ndarray, dict[str, float]]:
+    """(T = t √(g/H), h/H, geometry) of surface gauge ``name`` of a run: h = η − the first fluid
+    box's bottom, H its height, g the run's gravity. Empty arrays if the gauge CSV is missing."""
+    from floodsph.output.gauges import GAUGES_DIR, read_gauge_csv
+
+    run_dir = Path(run_dir)
+    cfg = read_run_config(run_dir)
+    fmin = _cfg_get(cfg, "fluid.0.min", [0.0, 0.0])
+    fmax = _cfg_get(cfg, "fluid.0.max", [0.6, 0.3])
+    z0, H = float(fmin[-1]), float(fmax[-1]) - float(fmin[-1])
+    g = _gravity(cfg)
+    geo = {"H": H, "z0": z0, "g": g, "dx": float(_cfg_get(cfg, "particles.dx", float("nan")))}
+    path = run_dir / GAUGES_DIR / f"{name}.csv"
+    if not path.is_file():
+        return np.array([]), np.array([]), geo
+    _, cols = read_gauge_csv(path)
+    t, eta = cols["time_s"], cols["eta_m"]
+    return t * math.sqrt(g / H), (eta - z0) / H, geo
+
+
+def score_gauges(run_dir: Path, problem: "Problem", n: int = N_STATIONS):
+    """Surface-gauge water levels vs every experimental series of the same gauge over T ∈ window;
+    pass = 100 · RMSE / H ≤ the tolerance. Returns (metrics, panels, notes)."""
+    prm = problem.params
+    window = tuple(prm.get("window", (0.0, 6.0)))
+    tol = float(prm.get("tolerance_pct", 10.0))
+    label = prm.get("reference_label", "experiment")
+    cols = reference_columns(prm["reference_file"])
+    T_ref = cols[prm.get("T_column", "t_sqrt_g_over_H")]
+    metrics, panels, notes = [], [], []
+    geo = None
+    colors = ("k", "0.45", "tab:blue", "tab:green")
+    for gauge in prm["gauges"]:
+        T, hH, geo = gauge_series(run_dir, gauge)
+        if T.size == 0:
+            notes.append(f"no gauge CSV gauges/{gauge}.csv in the run folder")
+        refs = [c for c in cols if f"_{gauge}_" in c]
+        if not refs:
+            notes.append(f"no experimental column for gauge {gauge}")
+        lines = []
+        for k, c in enumerate(refs):
+            e = gauge_errors(T, hH, T_ref, cols[c], geo["H"], window)
+            passed = bool(math.isfinite(e["pct"]) and e["pct"] <= tol * (1.0 + 1e-12)) if e["n"] else False
+            metrics.append(Metric(
+                reference=f"{label} {c} / SPH gauge {gauge} h", time=None, rmse_m=e["rmse_m"], mpe_pct=e["pct"],
+                tolerance_mpe_pct=tol, passed=passed, n_points=e["n"],
+                detail=(f"RMSE = {e['pct']:.3g} % of H over {e['n']} points, T ∈ [{window[0]:g}, {window[1]:g}]; "
+                        f"max |Δh| = {e['max_abs_m']:.3g} m at T = {e['T_at_max']:.3g}")))
+            lines.append({"x": T_ref, "y": cols[c], "label": f"{label} {c.split('_', 2)[-1]}",
+                          "color": colors[k % len(colors)], "lw": 0.9, "ls": "-" if k == 0 else "--"})
+        lines.append({"x": T, "y": hH, "label": f"SPH {gauge}", "color": "crimson", "lw": 1.5})
+        ymax = max([float(np.nanmax(l["y"])) for l in lines if np.size(l["y"]) and np.isfinite(l["y"]).any()]
+                   + [0.1])
+        panels.append(Panel(
+            filename=f"{problem.name}_{gauge}.png",
+            title=f"{problem.name}: gauge {gauge}, Δl = {geo['dx']:.4g} m",
+            xlabel="T = t √(g/H)", ylabel="h / H", lines=lines, span=window,
+            xlim=(0.0, window[1] + 0.5), ylim=(0.0, 1.15 * ymax)))
+    if geo is not None:
+        notes.append(
+            f"h = η − {geo['z0']:g} m (surface gauges, threshold η), T = t√(g/H), H = {geo['H']:g} m, g = {geo['g']:g} m/s²; "
+            f"SPH interpolated at the experiment's samples with T ∈ [{window[0]:g}, {window[1]:g}]. "
+            "mpe_pct here is 100·RMSE/H (the RMSE as a % of H), not a mean percentage error: the experiment's "
+            f"h is 0 before the wave arrives. pass = RMSE ≤ {tol:g} % of H for every experimental series.")
     return metrics, panels, notes
