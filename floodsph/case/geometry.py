@@ -73,15 +73,19 @@ def inside_box(pos: np.ndarray, lo, hi, tol: float = 0.0) -> np.ndarray:
     return np.all((pos >= lo - tol) & (pos <= hi + tol), axis=1)
 
 
+def line_coordinates(pos: np.ndarray, start, end, normal) -> tuple[np.ndarray, np.ndarray, float]:
+    """(distance along start→end, signed distance along ``normal``, segment length) [m] of points."""
+    start, end, normal = (np.asarray(x, float) for x in (start, end, normal))
+    length = float(np.linalg.norm(end - start))
+    rel = pos - start
+    return rel @ ((end - start) / length), rel @ normal, length
+
+
 def in_opening(pos: np.ndarray, start, end, outward, band: float, dx: float) -> np.ndarray:
     """Mask of points cut out by a wall opening: projection onto the line start–end strictly inside
     (start, end) and within ``band`` [m] behind it, on the side of the unit ``outward`` normal."""
-    start, end, outward = (np.asarray(x, float) for x in (start, end, outward))
-    length = np.linalg.norm(end - start)
+    s, d, length = line_coordinates(pos, start, end, outward)
     tol = TOL * dx
-    rel = pos - start
-    s = rel @ ((end - start) / length)
-    d = rel @ outward
     return (s > tol) & (s < length - tol) & (d > tol) & (d <= band + tol)
 
 
@@ -129,12 +133,8 @@ def in_band_behind(pos: np.ndarray, origin, tangent, normal, length: float, widt
 
 def in_segment_band(pos: np.ndarray, start, end, normal, band: float, dx: float) -> np.ndarray:
     """Mask of points behind the segment line (opposite to ``normal``), within its length and ``band`` [m]."""
-    start, end, normal = (np.asarray(x, float) for x in (start, end, normal))
-    length = np.linalg.norm(end - start)
+    s, d, length = line_coordinates(pos, start, end, normal)
     tol = TOL * dx
-    rel = pos - start
-    s = rel @ ((end - start) / length)
-    d = rel @ normal
     return (s >= -tol) & (s <= length + tol) & (d < -tol) & (d >= -band - tol)
 
 

@@ -625,12 +625,9 @@ def _problems(cfg: CaseConfig) -> list[tuple[str, str]]:
             n = cfg.wall_layers(j)
             out.append((p, f"its {n} particle layers ({n * cfg.particles.dx:g} m thick) reach outside the domain "
                         f"{domain_txt} ({why}); the domain must include the wall layers"))
-    seen: dict[str, int] = {}
+    out += _duplicate_names(cfg.gauge, "gauge")
     for k, gg in enumerate(cfg.gauge):
         p = f"gauge[{k}]"
-        if gg.name in seen:
-            out.append((f"{p}.name", f"duplicate name {gg.name!r} (also gauge[{seen[gg.name]}])"))
-        seen.setdefault(gg.name, k)
         if isinstance(gg, SurfaceGauge):
             if not dom.min[0] <= gg.x <= dom.max[0]:
                 out.append((f"{p}.x", f"{gg.x:g} is outside the domain [{dom.min[0]:g}, {dom.max[0]:g}]"))
@@ -669,16 +666,24 @@ def opening_strips(cfg: CaseConfig, j: int) -> list[tuple[list[float], list[floa
     return out
 
 
+def _duplicate_names(items, section: str) -> list[tuple[str, str]]:
+    """One problem per entry of ``section`` whose name an earlier entry already has."""
+    first: dict[str, int] = {}
+    out = []
+    for i, item in enumerate(items):
+        if item.name in first:
+            out.append((f"{section}[{i}].name", f"duplicate name {item.name!r} (also {section}[{first[item.name]}])"))
+        first.setdefault(item.name, i)
+    return out
+
+
 def _open_boundary_problems(cfg: CaseConfig) -> list[tuple[str, str]]:
     """Checks of the [[open_boundary]] entries that need the rest of the case."""
     d, dom, dx, out = cfg.dim, cfg.domain, cfg.particles.dx, []
     domain_txt = f"{_fmt(dom.min)}–{_fmt(dom.max)}"
-    names: dict[str, int] = {}
+    out += _duplicate_names(cfg.open_boundary, "open_boundary")
     for i, o in enumerate(cfg.open_boundary):
         p = f"open_boundary[{i}]"
-        if o.name in names:
-            out.append((f"{p}.name", f"duplicate name {o.name!r} (also open_boundary[{names[o.name]}])"))
-        names.setdefault(o.name, i)
         if d != 2:
             out.append((p, f"open boundaries need a 2D domain (this one is {d}D; 3D is not supported yet)"))
             continue

@@ -33,6 +33,13 @@ def pair_separation(pos, vel, a, b, dim):
     return d0, d1, d2, r2, vr
 
 
+@njit(inline="always", cache=True)
+def unpack_pair_constants(kern, psi_params):
+    """(h, 1/h, −5α_d/h², (2h)², ρ0, ρ0 g/B, 1/γ) from the kernel and δ-SPH constant tuples."""
+    h = kern[0]
+    return h, kern[1], kern[3], 4.0 * h * h, psi_params[0], psi_params[1], psi_params[2]
+
+
 @njit(parallel=True, fastmath=True, cache=True)
 def particle_rates(
     pos, vel, rho, mass, kind, prr, sound, n,
@@ -52,13 +59,7 @@ def particle_rates(
     for fluid particles (the viscous/CFL time-step term). ``kern`` = (h, 1/h, α_d, −5α_d/h²).
     """
     dim = len(gravity)
-    h = kern[0]
-    inv_h = kern[1]
-    fac_grad = kern[3]
-    support2 = 4.0 * h * h
-    rho0 = psi_params[0]
-    hydro_coef = psi_params[1]
-    inv_gamma = psi_params[2]
+    h, inv_h, fac_grad, support2, rho0, hydro_coef, inv_gamma = unpack_pair_constants(kern, psi_params)
     for a in prange(n):
         ka = kind[a]
         ax0 = 0.0

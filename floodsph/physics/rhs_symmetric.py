@@ -13,7 +13,7 @@ from numba import njit, prange
 
 from ..particles import KIND_FLUID, KIND_WALL
 from .kernels import wendland_f
-from .rhs import pair_separation
+from .rhs import pair_separation, unpack_pair_constants
 from .terms import DDT_MOLTENI, DDT_NONE, psi_fourtakas, psi_molteni
 
 
@@ -88,13 +88,7 @@ def particle_rates_symmetric(
     (n_threads, capacity, dim + 3) holding per-thread [acc…, dρ/dt, δ-SPH sum, visc max].
     """
     dim = len(gravity)
-    h = kern[0]
-    inv_h = kern[1]
-    fac_grad = kern[3]
-    support2 = 4.0 * h * h
-    rho0 = psi_params[0]
-    hydro_coef = psi_params[1]
-    inv_gamma = psi_params[2]
+    h, inv_h, fac_grad, support2, rho0, hydro_coef, inv_gamma = unpack_pair_constants(kern, psi_params)
     n_chunks = partial.shape[0]
     width = dim + 3
     for t in prange(n_chunks):
