@@ -112,6 +112,16 @@ def test_surge_errors_mean_and_max_over_the_window():
     assert math.isnan(short["max_pct"])  # SPH frames do not cover the window: fails, not ignored
 
 
+def test_surge_lead_and_speed_separate_a_time_shift_from_a_faster_front():
+    T_ref = np.array([0.8, 1.2, 1.6, 2.0, 2.4])
+    Z_ref = 1.0 + 1.1 * T_ref
+    T = np.linspace(0.0, 3.5, 351)
+    shifted = surge_errors(T, 1.0 + 1.1 * (T + 0.15), T_ref, Z_ref, (0.8, 2.5))
+    assert shifted["lead_T"] == pytest.approx(0.15, abs=1e-3) and shifted["speed_ratio"] == pytest.approx(1.0, abs=1e-6)
+    faster = surge_errors(T, 1.0 + 1.21 * T, T_ref, Z_ref, (0.8, 2.5))
+    assert faster["speed_ratio"] == pytest.approx(1.1, rel=1e-6) and faster["lead_T"] > 0
+
+
 def test_hydrostatic_errors_exact_and_one_percent_high():
     z = np.linspace(0.005, 0.295, 30)
     p = 1000.0 * 9.81 * (0.3 - z)

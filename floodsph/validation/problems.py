@@ -218,6 +218,17 @@ DAMBREAK_DRY = Problem(
     score="score_surge",
     tolerance="max relative error of the front Z(T) ≤ 5 % over the reference points with T ∈ [0.8, 2.5]",
     overrides=("time.output_interval=0.005",),  # front sampled every ΔT ≈ 0.06
+    notes=(
+        "Why the 5 % is missed (measured, `floodsph validate dambreak-dry [--dx]`): the SPH front is ahead of "
+        "both experiments and more so the finer and less viscous the run — max error 6.5 % (K&O) / 7.5 % (M&M) at "
+        "Δl = L/20, 11.2 / 12.3 % at L/40 (α = 0.1), 15 % at L/40 with α = 0.02. At L/40 it reaches the measured "
+        "positions ΔT ≈ 0.14–0.18 earlier (t ≈ 12–15 ms) and moves 1.08× (M&M) / 1.19× (K&O) as fast over the "
+        "window; the inviscid shallow-water (Ritter) front, Z = 1 + 2T, is faster still (Z = 5 at T = 2, SPH 2.5, "
+        "measured 2.2–2.3). The measured front is held back by what the model leaves out: the gate's release "
+        "time and the no-slip, turbulent bed friction on the thin leading tongue (the dynamic-boundary wall "
+        "acts only through the artificial viscosity). The two experiments differ from each other by up to 5 % "
+        "where both have points (T ≈ 1.15–1.95).",
+    ),
     params={
         "window": (0.8, 2.5),
         "max_rel_err_pct": 5.0,

@@ -226,7 +226,28 @@ def surge_errors(T_sph, Z_sph, T_ref, Z_ref, window=(0.8, 2.5), L: float = 1.0) 
         "max_pct": float("nan") if bad.any() else float(100.0 * rel.max()),
         "T_at_max": float(T[i_max]),
         "rmse_m": float(L * np.sqrt(np.mean((Zn - Zr) ** 2))),
+        **_surge_lead_and_speed(T_sph, Z_sph, T, Zr),
     }
+
+
+def _surge_lead_and_speed(T_sph, Z_sph, T, Zr) -> dict[str, float]:
+    """Diagnostics separating a timing offset from a speed error: ``lead_T`` = mean over the
+    reference points of T_ref − T_SPH(Z_ref) (how much earlier the SPH front reaches each measured
+    position; > 0: SPH ahead), and ``speed_ratio`` = dZ/dT of SPH / of the reference, both fitted
+    by least squares over the same points (NaN with fewer than 2 points)."""
+    nan = {"lead_T": float("nan"), "speed_ratio": float("nan")}
+    if T.size < 2 or T_sph.size < 2:
+        return nan
+    order = np.argsort(T_sph, kind="stable")
+    Ts, Zs = T_sph[order], Z_sph[order]
+    inside = (T >= Ts[0]) & (T <= Ts[-1])
+    if inside.sum() < 2:
+        return nan
+    Zm = np.maximum.accumulate(Zs)  # the front position as a monotone function of time
+    T_at = np.interp(Zr[inside], Zm, Ts, left=np.nan, right=np.nan)
+    slope_sph = np.polyfit(T[inside], np.interp(T[inside], Ts, Zs), 1)[0]
+    slope_ref = np.polyfit(T[inside], Zr[inside], 1)[0]
+    return {"lead_T": float(np.nanmean(T[inside] - T_at)), "speed_ratio": float(slope_sph / slope_ref)}
 
 
 def gauge_errors(T_sph, hH_sph, T_ref, hH_ref, H: float, window=(0.0, 6.0)) -> dict[str, Any]:
@@ -565,7 +586,8 @@ def score_surge(run_dir: Path, problem: "Problem", n: int = N_STATIONS):
             reference=f"{ref['label']} / SPH surge front", time=None, rmse_m=e["rmse_m"], mpe_pct=e["mean_pct"],
             tolerance_mpe_pct=prm["max_rel_err_pct"], passed=passed, n_points=e["n"],
             detail=(f"max {e['max_pct']:.3g} % at T = {e['T_at_max']:.3g}; {e['n']} points, T ∈ [{window[0]:g}, "
-                    f"{window[1]:g}]; judged on the max")))
+                    f"{window[1]:g}]; judged on the max; SPH reaches the measured positions ΔT = "
+                    f"{e['lead_T']:.2g} earlier, front speed dZ/dT {e['speed_ratio']:.3g} × the measured")))
         lines.append({"x": T_ref, "y": Z_ref, "label": ref["label"], "ls": "none", "marker": ref.get("marker", "o"),
                       "color": ref.get("color", "k")})
     panels = [Panel(filename=f"{problem.name}_front.png", title=f"{problem.name}: surge front, Δl = {geo['dx']:.4g} m",
