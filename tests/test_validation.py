@@ -399,3 +399,38 @@ def test_validate_unknown_name_and_missing_run(tmp_path):
     assert code == 1
     text = (tmp_path / "report.md").read_text(encoding="utf-8")
     assert text.count("no run folder") >= 2  # both missing (lobovsky is set up now, not skipped)
+
+
+def test_score_channel_against_a_direct_reading_of_the_frames(tmp_path):
+    """channel-flow scorer on a coarse short run: four judged metrics, each equal to a direct
+    computation from the frames and mass_balance.csv."""
+    from dataclasses import replace
+
+    from floodsph.output.reader import frame_times, read_frame
+    from floodsph.validation.channel import score_channel
+
+    run = tmp_path / "cf"
+    code, _, err = run_cli(["run", "channel-flow", "--dx", 0.02, "--t-end", 0.8, "--set", "time.output_interval=0.05",
+                            "--out", run, "--no-progress"])
+    assert code == 0, err
+    problem = replace(PROBLEMS["channel-flow"], params={**PROBLEMS["channel-flow"].params, "t_steady": 0.5})
+    metrics, panels, _ = score_channel(run, problem)
+    assert [m.tolerance_mpe_pct for m in metrics] == [2.0] * 4 and all(isinstance(m.passed, bool) for m in metrics)
+    u, p_out = [], []
+    for _, t, path in frame_times(run):
+        if t < 0.5 - 1e-9:
+            continue
+        f = read_frame(path)
+        fl = f["kind"] == KIND_FLUID
+        x, vx, p = f["position"][fl, 0], f["velocity"][fl, 0], f["pressure"][fl]
+        u.append(vx[(x > 0.3) & (x < 0.7)].mean())
+        sel = (x > 0.2) & (x < 0.9)
+        p_out.append(np.polyval(np.polyfit(x[sel], p[sel], 1), 1.0))
+    assert metrics[0].mpe_pct == pytest.approx(100 * abs(np.mean(u) - 0.2) / 0.2, rel=1e-9)
+    assert metrics[1].mpe_pct == pytest.approx(100 * abs(np.mean(p_out)) / (1000.0 * 10.0 * 0.2), rel=1e-9)
+    rows = [ln.split(",") for ln in (run / "mass_balance.csv").read_text().splitlines() if not ln.startswith("#")]
+    cols = {name: np.array([float(r[k]) for r in rows[1:]]) for k, name in enumerate(rows[0])}
+    late = cols["time_s"] >= 0.5 - 1e-9
+    q_in = np.polyfit(cols["time_s"][late], cols["inlet_in_kg"][late], 1)[0]
+    assert metrics[2].mpe_pct == pytest.approx(100 * abs(q_in - 20.0) / 20.0, rel=1e-9)
+    assert panels and panels[0].filename == "channel-flow_outlet_pressure.png"

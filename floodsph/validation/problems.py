@@ -84,10 +84,12 @@ class Problem:
     skip_reason: str | None = None
 
     def scorer(self) -> Callable:
-        """The scoring function named by ``score``."""
+        """The scoring function named by ``score``: a function of :mod:`floodsph.validation.scoring`,
+        or ``"module:function"`` under :mod:`floodsph.validation`."""
         if self.score is None:
             raise ValueError(f"problem {self.name!r} has no scorer ({self.skip_reason or 'not set up'})")
-        return getattr(importlib.import_module("floodsph.validation.scoring"), self.score)
+        module, _, name = self.score.rpartition(":")
+        return getattr(importlib.import_module(f"floodsph.validation.{module or 'scoring'}"), name)
 
 
 def _files(pattern: str, times) -> dict[float, str]:
@@ -284,8 +286,23 @@ LOBOVSKY = Problem(
     ),
 )
 
+CHANNEL_FLOW = Problem(
+    name="channel-flow",
+    title="Open-boundary check: steady flow through a conduit, inlet velocity and outlet pressure imposed",
+    case="channel-flow",
+    score="channel:score_channel",
+    tolerance="mean velocity, outlet pressure (as % of ρ0 c0 U) and mass flux in/out within 2 % of the imposed values",
+    target_dx=0.005,
+    overrides=("time.output_interval=0.02",),
+    params={"t_steady": 1.0, "fit": (0.2, 0.9), "mid": (0.3, 0.7), "tolerance_pct": 2.0},
+    notes=("Not a study problem: the machinery check of the open boundaries (issue 3). The outlet pressure is "
+           "read off the straight line fitted to the fluid pressure along the conduit (x ∈ [0.2, 0.9] L), "
+           "extrapolated to the outlet line.",),
+)
+
 PROBLEMS: dict[str, Problem] = {p.name: p for p in (
     DAMBREAK_WETBED, JET_TANK, INFLOW_WETBED, DAMBREAK_INFLOW, DAMBREAK_DRY, DAMBREAK_STOKER, HYDROSTATIC, LOBOVSKY,
+    CHANNEL_FLOW,
 )}
 
 
