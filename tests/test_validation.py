@@ -434,3 +434,29 @@ def test_score_channel_against_a_direct_reading_of_the_frames(tmp_path):
     q_in = np.polyfit(cols["time_s"][late], cols["inlet_in_kg"][late], 1)[0]
     assert metrics[2].mpe_pct == pytest.approx(100 * abs(q_in - 20.0) / 20.0, rel=1e-9)
     assert panels and panels[0].filename == "channel-flow_outlet_pressure.png"
+
+
+def test_convergence_tables_match_metrics_across_resolutions(tmp_path):
+    from floodsph.validation.convergence import convergence_rows, trend
+
+    assert trend([10.0, 5.0]) == "improves" and trend([5.0, 10.0]) == "worsens"
+    assert trend([10.0, 9.5]) == "flat" and trend([1.0, 1.15]) == "flat" and trend([3.0]) == "–"
+    assert trend([20.0, None, 10.0]) == "improves"
+
+    def summary(dx, mpes):
+        return {"problems": [{"name": "inflow-wetbed", "dx": dx, "wall_time_s": 1.0, "metrics": [
+            {"reference": "interFoam", "time": t, "rmse_m": 0.01, "mpe_pct": m, "tolerance_mpe_pct": 12.0,
+             "passed": m <= 12.0} for t, m in zip((0.5, 1.0), mpes)]}]}
+
+    fine, coarse = tmp_path / "fine.json", tmp_path / "coarse.json"
+    fine.write_text(json.dumps(summary(0.005, [2.9, 14.1])), encoding="utf-8")
+    coarse.write_text(json.dumps(summary(0.01, [2.0, 21.0])), encoding="utf-8")
+    code, stdout, err = run_cli(["validate", "--convergence", fine, coarse, "--out", tmp_path / "conv"])
+    assert code == 0, err
+    text = (tmp_path / "conv" / "convergence.md").read_text(encoding="utf-8")
+    assert "| interFoam | 0.5 | 2 ✓ | 2.9 ✓ | worsens |" in text
+    assert "| interFoam | 1 | 21 ✗ | 14.1 ✗ | improves |" in text
+    dxs, rows = convergence_rows(json.loads(fine.read_text())["problems"] + json.loads(coarse.read_text())["problems"])["inflow-wetbed"]
+    assert dxs == [0.01, 0.005] and len(rows) == 2
+    code, _, err = run_cli(["validate", "--convergence", tmp_path / "none.json"])
+    assert code == 2 and "no such JSON summary" in err

@@ -132,6 +132,8 @@ def validate(names=None, out: Path | None = None, dx: float | None = None, json_
 
 def cmd_validate(args) -> int:
     """The ``validate`` subcommand (argparse ``func``)."""
+    if args.convergence:
+        return _cmd_convergence(args)
     try:
         results, report, code = validate(
             args.names, out=args.out, dx=args.dx, json_path=args.json, score_only=args.score_only,
@@ -149,6 +151,24 @@ def cmd_validate(args) -> int:
               + (f"  [{r.status}: {r.message}]" if r.status != "ok" else ""))
     print(f"report: {report}" + (f"; JSON: {args.json}" if args.json else ""))
     return code
+
+
+def _cmd_convergence(args) -> int:
+    """``--convergence JSON ...``: tables of the same metrics at several Δl (nothing is run)."""
+    from floodsph.validation.convergence import write_convergence
+
+    missing = [str(p) for p in args.convergence if not Path(p).is_file()]
+    if missing:
+        print(f"error: --convergence: no such JSON summary: {', '.join(missing)}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    try:
+        path = write_convergence(args.convergence, args.out if args.out is not None else DEFAULT_OUT)
+    except (ValueError, KeyError) as exc:
+        print(f"error: --convergence: not a floodsph validate JSON summary ({exc})", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    print(path.read_text(encoding="utf-8"))
+    print(f"convergence report: {path}")
+    return EXIT_OK
 
 
 def add_validate_parser(subparsers) -> argparse.ArgumentParser:
@@ -170,5 +190,8 @@ def add_validate_parser(subparsers) -> argparse.ArgumentParser:
     v.add_argument("--n", type=int, default=N_STATIONS, help=f"profile stations (default {N_STATIONS})")
     v.add_argument("--no-figures", action="store_true", help="no PNG figures")
     v.add_argument("--no-progress", action="store_true", help="no progress bars")
+    v.add_argument("--convergence", nargs="+", type=Path, metavar="JSON",
+                   help="instead of running: write OUT/convergence.md comparing the --json summaries of "
+                        "runs at different Δl")
     v.set_defaults(func=cmd_validate)
     return v
