@@ -159,7 +159,18 @@ JET_TANK = Problem(
         "rel_tol": 0.20,
         "abs_tol_m": 0.03,
         "study": {0.84: 0.15, 1.40: 0.23, 1.96: 0.35, 2.52: 0.45},
+        "level_file": "vof/jet_tank_t{t}.csv",
+        "level_range": (0.05, 1.15),
     },
+    notes=(
+        "Water level (report-only rows): the 1500 Pa outlets should hold the tank near interFoam's ≈ 0.159 m "
+        "(hydrostatic 0.153 m plus the jet's head). The SPH level follows interFoam's to within 2–3 mm up to "
+        "1.4 s, then keeps rising (≈ 1.2 cm above it at 2.52 s at Δl = 5 mm): water first enters through the "
+        "outlets (the tank starts below 0.153 m), which empties their buffers (an outlet buffer is not refilled), "
+        "and afterwards they drain too little — an open item of the open-boundary issue. The level is therefore "
+        "not the cause of the 1.40 s spread miss; at Δl = 5 mm the 0.02 m jet is 4 particles wide (the case "
+        "file's 2.5 mm gives 8).",
+    ),
     color_by="tracer",
 )
 
@@ -324,6 +335,8 @@ def reference_files(problem: Problem) -> list[str]:
     for key in ("reference_file",):
         if key in problem.params:
             out.append(problem.params[key])
+    if "level_file" in problem.params:
+        out.extend(problem.params["level_file"].format(t=f"{t:.2f}") for t in problem.times)
     for r in problem.params.get("references", ()):
         out.append(r["file"])
     return sorted(set(out))

@@ -520,6 +520,9 @@ def score_jet(run_dir: Path, problem: "Problem", n: int = N_STATIONS):
                 reference="Espa & Frattini 2002 (study, as quoted) / SPH spread", time=t,
                 rmse_m=abs(s - study), mpe_pct=100.0 * abs(s - study) / study, n_points=1,
                 detail=f"SPH {s:.4g} m vs study {study:g} m (context only)"))
+        level_lines = []
+        if frame is not None and prm.get("level_file"):
+            level_lines = _jet_level(frame, cfg, t, prm, n, metrics)
         if frame is not None:
             x0 = prm["x_jet"]
             vl = []
@@ -532,10 +535,32 @@ def score_jet(run_dir: Path, problem: "Problem", n: int = N_STATIONS):
                 filename=f"{problem.name}_t{_fmt_t(t)}.png",
                 title=f"{problem.name}: t = {_fmt_t(t)} s, Δl = {float(frame['dx']):.4g} m (dye in red)",
                 scatter=_particle_scatter(frame, "tracer"),
-                lines=[{"x": x, "y": eta, "label": "SPH η (threshold)", "color": "k", "lw": 0.8}],
+                lines=[{"x": x, "y": eta, "label": "SPH η (threshold)", "color": "k", "lw": 0.8}, *level_lines],
                 vlines=vl, xlim=(float(frame["profile_x_min"]), float(frame["profile_x_max"])),
                 ylim=(-0.01, 0.25), equal=True))
     return metrics, panels, notes
+
+
+def _jet_level(frame: dict, cfg: dict, t: float, prm: dict, n: int, metrics: list) -> list[dict]:
+    """Report-only: the tank's water level (integral η) against interFoam's at time t — mean over
+    x ∈ ``level_range`` (the outlets' hold on the level decides how deep the jet rises) and the
+    profile MPE. Appends the Metric; returns the interFoam line for the figure."""
+    name = prm["level_file"].format(t=f"{t:.2f}")
+    try:
+        cols = reference_columns(name)
+    except FileNotFoundError:
+        return []
+    x0, x1 = prm.get("level_range", (0.05, 1.15))
+    x = stations(x0, x1, n)
+    h_ref = sample_reference(cols["x"], cols["eta_integral"], x)
+    eta = frame_profiles(frame, cfg, x, ("integral",))["integral"]
+    r, m, used = profile_errors_sampled(h_ref, eta)
+    metrics.append(Metric(
+        reference="interFoam 5 mm eta_integral / SPH integral η (water level)", time=t, rmse_m=r, mpe_pct=m,
+        n_points=used,
+        detail=f"mean level SPH {np.nanmean(eta):.4g} m, interFoam {np.mean(h_ref):.4g} m over x ∈ [{x0:g}, {x1:g}] m "
+               "(report only: the level the outlets hold)"))
+    return [{"x": x, "y": h_ref, "label": "interFoam η (integral)", "color": "tab:blue", "ls": "--", "lw": 0.9}]
 
 
 def surge_front_series(run_dir: Path) -> tuple[np.ndarray, np.ndarray, dict[str, float]]:
