@@ -74,6 +74,7 @@ class Problem:
     times: tuple[float, ...] = ()
     references: tuple[ProfileRef, ...] = ()
     baseline: Baseline | None = None
+    mesh_check: Baseline | None = None  #: the reference on a second mesh, scored against it (report only)
     tolerance: str = ""
     target_dx: float | None = None
     x_range: tuple[float, float] | None = None
@@ -125,6 +126,8 @@ DAMBREAK_WETBED = Problem(
                    plot=False),
         ProfileRef("Stoker (1957)", "depth", stoker=(0.25, 0.025, 4.65), times=(1.42,), style=STOKER_STYLE),
     ),
+    mesh_check=Baseline("interFoam 7.5 mm", _files("vof/dambreak_wetbed_kocaman_dx7p5mm_t{t}.csv", WETBED_TIMES),
+                        column="eta_integral", x_column="x"),
     tolerance="MPE ≤ 4 % against interFoam (10 mm cells) eta_integral, SPH integral η (target at Δl = 5 mm)",
     target_dx=0.005,
     x_range=(0.05, 8.85),
@@ -197,6 +200,8 @@ INFLOW_WETBED = Problem(
                    methods=("threshold",), plot=False),
     ),
     baseline=Baseline("ANUGA 5 mm", _files("swe/inflow_only_t{t}.csv", INFLOW_TIMES)),
+    mesh_check=Baseline("interFoam 10 mm", _files("vof/wetbed_inflow_dx10mm_t{t}.csv", INFLOW_TIMES),
+                        column="eta_integral", x_column="x"),
     tolerance="MPE ≤ 12 % against interFoam 5 mm eta_integral (SPH integral η), and not above ANUGA's MPE",
     target_dx=0.005,
     x_range=(0.05, 5.95),
@@ -216,6 +221,8 @@ DAMBREAK_INFLOW = Problem(
                    methods=("threshold",), plot=False),
     ),
     baseline=Baseline("ANUGA 5 mm", _files("swe/dambreak_inflow_t{t}.csv", INFLOW_TIMES)),
+    mesh_check=Baseline("interFoam 10 mm", _files("vof/dambreak_inflow_dx10mm_t{t}.csv", INFLOW_TIMES),
+                        column="eta_integral", x_column="x"),
     tolerance="MPE ≤ 8 % against interFoam 5 mm eta_integral (SPH integral η), and not above ANUGA's MPE",
     target_dx=0.005,
     x_range=(0.05, 5.95),
@@ -330,8 +337,9 @@ def reference_files(problem: Problem) -> list[str]:
     out: list[str] = []
     for r in problem.references:
         out.extend(r.files.values())
-    if problem.baseline is not None:
-        out.extend(problem.baseline.files.values())
+    for extra in (problem.baseline, problem.mesh_check):
+        if extra is not None:
+            out.extend(extra.files.values())
     for key in ("reference_file",):
         if key in problem.params:
             out.append(problem.params[key])

@@ -467,6 +467,20 @@ def score_profiles(run_dir: Path, problem: "Problem", n: int = N_STATIONS):
                     passed=bool(math.isfinite(m) and math.isfinite(mb) and m <= mb), n_points=used,
                     detail=f"pass = SPH MPE ≤ {b.label}'s ({mb:.3g} %)"))
                 lines.append({"x": xs, "y": h_b, "label": b.name, **b.style})
+                # how far the shallow-water answer is from SPH as well (SPH as the reference)
+                rs, ms, us = profile_errors_sampled(etas[b.method], h_b)
+                metrics.append(Metric(reference=f"SPH {b.method} / {b.name}", time=t, rmse_m=rs, mpe_pct=ms,
+                                      n_points=us, detail="the shallow-water answer against SPH (report only)"))
+        if problem.mesh_check is not None:
+            mc = problem.mesh_check
+            h_truth = _ref_profile(problem.references[mc.truth], t, xs)
+            name = time_key(mc.files, t)
+            if h_truth is not None and name is not None:
+                cols = reference_columns(name)
+                rc, mc_pct, uc = profile_errors_sampled(h_truth, sample_reference(cols[mc.x_column], cols[mc.column], xs))
+                metrics.append(Metric(reference=f"{problem.references[mc.truth].name} / {mc.name}", time=t, rmse_m=rc,
+                                      mpe_pct=mc_pct, n_points=uc,
+                                      detail="the reference's own mesh uncertainty (report only)"))
         if frame is not None:
             sph_lines = [{"x": xs, "y": etas[m], "label": f"SPH η ({m})",
                           "color": "crimson" if m == "integral" else "darkorange",
