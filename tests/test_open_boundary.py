@@ -113,8 +113,9 @@ def test_channel_flow_reaches_the_imposed_steady_state():
     assert np.mean(u_mid[late]) == pytest.approx(u_in, rel=0.02)
     # the pressure line p(x) fitted along the conduit meets the imposed 0 Pa at the outlet; it
     # falls towards the outlet (a viscous loss). Measured at dx = 10 mm: +61 Pa = 3.1 % of the
-    # inflow's water-hammer pressure ρ0 c0 U (0.06 % in density) — above the 2 % issue 3 asks
-    # for, so this bound is the current state (5 %), tracked in the open-boundary issue.
+    # inflow's water-hammer pressure ρ0 c0 U (0.06 % in density); at 20 mm 27 %, at the case's
+    # 5 mm 1.99 % (`floodsph validate channel-flow`, which judges the 2 % of issue 3). This
+    # 10 mm bound (5 %) is the coarse, CI-sized state, tracked in the open-boundary issue.
     scale = RHO0 * c0 * u_in
     assert abs(np.mean(p_out[late])) <= 0.05 * scale, p_out[late]
     assert np.mean(dpdx[late]) < 0
