@@ -460,3 +460,45 @@ def test_convergence_tables_match_metrics_across_resolutions(tmp_path):
     assert dxs == [0.01, 0.005] and len(rows) == 2
     code, _, err = run_cli(["validate", "--convergence", tmp_path / "none.json"])
     assert code == 2 and "no such JSON summary" in err
+
+
+def test_validate_inflow_wetbed_coarse_end_to_end(tmp_path):
+    """CI-sized inflow-wetbed (Δl = 20 mm, to t = 0.5 s): every row of the study form at 0.5 s —
+    judged SPH vs interFoam, ANUGA's own score and SPH judged against it, ANUGA vs SPH, and
+    interFoam's mesh check — and the later times failed as missing, not dropped."""
+    out = tmp_path / "v"
+    code, _, err = run_cli(["validate", "inflow-wetbed", "--dx", 0.02, "--set", "time.t_end=0.5", "--set", "time.output_times=[0.5]", "--out", out,
+                            "--json", tmp_path / "v.json", "--no-progress", "--no-figures"])
+    assert code == 1, err  # 1.0–2.0 s have no frame: failed
+    (p,) = json.loads((tmp_path / "v.json").read_text(encoding="utf-8"))["problems"]
+    at = {m["reference"]: m for m in p["metrics"] if m["time"] == 0.5}
+    judged = at["interFoam 5 mm eta_integral / SPH integral"]
+    assert judged["tolerance_mpe_pct"] == 12.0 and 0.0 < judged["mpe_pct"] < 25.0
+    assert judged["passed"] == (judged["mpe_pct"] <= 12.0)
+    anuga = at["interFoam 5 mm eta_integral / ANUGA 5 mm depth_m"]
+    assert anuga["passed"] is None and anuga["mpe_pct"] == pytest.approx(8.5, abs=0.1)  # the issue's 8.5 %
+    vs = at["interFoam 5 mm eta_integral / SPH integral vs ANUGA 5 mm"]
+    assert vs["tolerance_mpe_pct"] == pytest.approx(anuga["mpe_pct"]) and vs["mpe_pct"] == judged["mpe_pct"]
+    assert at["SPH integral / ANUGA 5 mm depth_m"]["passed"] is None
+    mesh = at["interFoam 5 mm eta_integral / interFoam 10 mm eta_integral"]
+    assert mesh["passed"] is None and mesh["mpe_pct"] == pytest.approx(1.3, abs=0.1)  # the issue's 1.3 %
+    late = [m for m in p["metrics"] if m["time"] == 2.0 and m["tolerance_mpe_pct"] == 12.0]
+    assert late and all(m["passed"] is False and m["mpe_pct"] is None for m in late)
+
+
+def test_validate_jet_tank_coarse_end_to_end(tmp_path):
+    """CI-sized jet-tank (Δl = 10 mm, to t = 0.84 s): the spread judged against interFoam with its
+    max(20 %, 0.03 m) tolerance, the study's value and the water level reported beside."""
+    out = tmp_path / "v"
+    code, _, err = run_cli(["validate", "jet-tank", "--dx", 0.01, "--set", "time.t_end=0.84", "--set", "time.output_times=[0.84]", "--out", out,
+                            "--json", tmp_path / "v.json", "--no-progress"])
+    assert code == 1, err
+    (p,) = json.loads((tmp_path / "v.json").read_text(encoding="utf-8"))["problems"]
+    at = {m["reference"]: m for m in p["metrics"] if m["time"] == 0.84}
+    spread = at["interFoam 5 mm spread_surface_m / SPH spread"]
+    assert spread["tolerance_mpe_pct"] == pytest.approx(100 * 0.03 / 0.0575) and spread["rmse_m"] < 0.1
+    assert spread["passed"] == (spread["rmse_m"] <= 0.03 + 1e-12)
+    level = at["interFoam 5 mm eta_integral / SPH integral η (water level)"]
+    assert level["passed"] is None and level["mpe_pct"] < 5.0  # the tank level within a few % of interFoam's
+    assert "Espa & Frattini 2002 (study, as quoted) / SPH spread" in at
+    assert (out / "figures" / "jet-tank_t0.84.png").is_file()
