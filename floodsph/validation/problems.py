@@ -171,8 +171,9 @@ JET_TANK = Problem(
         "1.4 s, then keeps rising (≈ 1.2 cm above it at 2.52 s at Δl = 5 mm): water first enters through the "
         "outlets (the tank starts below 0.153 m), which empties their buffers (an outlet buffer is not refilled), "
         "and afterwards they drain too little — an open item of the open-boundary issue. The level is therefore "
-        "not the cause of the 1.40 s spread miss; at Δl = 5 mm the 0.02 m jet is 4 particles wide (the case "
-        "file's 2.5 mm gives 8).",
+        "not the cause of the 1.40 s spread miss, which is resolution: the error there falls from 44.6 % at "
+        "Δl = 10 mm to 21.9 % at 5 mm (the 0.02 m jet 2 → 4 particles wide; the case file's 2.5 mm gives 8, "
+        "not run here: ≈ 2 h on 2 cores), and 0.84, 1.96 and 2.52 s are within tolerance at 5 mm.",
     ),
     color_by="tracer",
 )
@@ -205,7 +206,13 @@ INFLOW_WETBED = Problem(
     tolerance="MPE ≤ 12 % against interFoam 5 mm eta_integral (SPH integral η), and not above ANUGA's MPE",
     target_dx=0.005,
     x_range=(0.05, 5.95),
-    notes=INFLOW_NOTES,
+    notes=INFLOW_NOTES + (
+        "Where the 12 % is missed (measured with benchmarks/validation.sh): at 2.0 s, 14.1 % at Δl = 5 mm "
+        "(21.0 % at 10 mm). The difference sits at the bore fronts, where interFoam's breaking front runs "
+        "≈ 0.1–0.15 m ahead of SPH and ANUGA alike; the SPH error still falls with refinement, and interFoam's "
+        "own 10 mm mesh is 13.8 % from its 5 mm one at that time (the mesh-check row): the reference is not "
+        "converged there either. SPH is closer to interFoam than ANUGA at every time.",
+    ),
 )
 
 DAMBREAK_INFLOW = Problem(
@@ -226,7 +233,13 @@ DAMBREAK_INFLOW = Problem(
     tolerance="MPE ≤ 8 % against interFoam 5 mm eta_integral (SPH integral η), and not above ANUGA's MPE",
     target_dx=0.005,
     x_range=(0.05, 5.95),
-    notes=INFLOW_NOTES,
+    notes=INFLOW_NOTES + (
+        "Where the targets are missed (measured with benchmarks/validation.sh): 9.3 % at 1.5 s and 11.5 % at "
+        "2.0 s at Δl = 5 mm (10.2 and 13.6 % at 10 mm), and at 2.0 s SPH is level with ANUGA (11.52 vs "
+        "11.44 %) rather than closer. The differences sit at the merged bore's front; interFoam's own 10 mm "
+        "mesh is 6.4 / 7.6 % from its 5 mm one at those times (mesh-check rows), so 8 % is within the "
+        "reference's uncertainty of its own resolution; the SPH error at 2.0 s still falls with refinement.",
+    ),
 )
 
 # --------------------------------------------------------------------------- classic checks
