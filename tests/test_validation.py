@@ -502,3 +502,13 @@ def test_validate_jet_tank_coarse_end_to_end(tmp_path):
     assert level["passed"] is None and level["mpe_pct"] < 5.0  # the tank level within a few % of interFoam's
     assert "Espa & Frattini 2002 (study, as quoted) / SPH spread" in at
     assert (out / "figures" / "jet-tank_t0.84.png").is_file()
+
+
+def test_bore_front_is_the_last_station_above_the_depth():
+    from floodsph.validation.scoring import _front
+
+    x = np.linspace(0.0, 9.0, 901)
+    eta = np.where(x < 6.88, 0.1, 0.025)
+    assert _front(x, eta, 0.035) == pytest.approx(6.87)
+    assert math.isnan(_front(x, np.full_like(x, 0.02), 0.035))
+    assert _front(x, np.where(x < 3.0, np.nan, eta), 0.035) == pytest.approx(6.87)  # dry stations ignored

@@ -131,6 +131,7 @@ DAMBREAK_WETBED = Problem(
     tolerance="MPE ≤ 4 % against interFoam (10 mm cells) eta_integral, SPH integral η (target at Δl = 5 mm)",
     target_dx=0.005,
     x_range=(0.05, 8.85),
+    params={"front_depth": 0.035, "front_times": (1.42,)},  # 1 cm above the tailwater, before the wall reflection
     notes=(
         "Reference column: eta_integral (the water depth Σα dz) at every time — the bore is a breaking "
         "roller at 1.42 s and the surface is broken after the wall reflection (≈ 2.7 s); eta_contour is "

@@ -413,6 +413,12 @@ def _ref_profile(ref: "ProfileRef", t: float, x: np.ndarray) -> np.ndarray | Non
     return sample_reference(cols[ref.x_column], cols[ref.column], x)
 
 
+def _front(x: np.ndarray, eta: np.ndarray, depth: float) -> float:
+    """The largest station x [m] where η exceeds ``depth`` (NaN if none): a bore's front."""
+    wet = np.flatnonzero(np.nan_to_num(eta, nan=0.0) > depth)
+    return float(x[wet[-1]]) if wet.size else float("nan")
+
+
 def score_profiles(run_dir: Path, problem: "Problem", n: int = N_STATIONS):
     """Free-surface profiles at the problem's times against each of its :class:`ProfileRef` (both η
     definitions where the reference asks; the tolerance on ``judged_method``), plus the shallow-water
@@ -442,10 +448,16 @@ def score_profiles(run_dir: Path, problem: "Problem", n: int = N_STATIONS):
             for method in ref.methods:
                 r, m, used = profile_errors_sampled(h, etas[method])
                 tol = ref.tolerance_mpe_pct if method == ref.judged_method else None
+                detail = f"{n} stations x ∈ [{xs[0] - 0.5 * (xs[1] - xs[0]):.4g}, {xs[-1] + 0.5 * (xs[1] - xs[0]):.4g}] m"
+                if ("front_depth" in problem.params and method == ref.judged_method
+                        and time_key({tt: 1 for tt in problem.params.get("front_times", (t,))}, t) is not None):
+                    d = problem.params["front_depth"]
+                    detail += (f"; bore front (last x with η > {d:g} m): SPH {_front(xs, etas[method], d):.3f} m, "
+                               f"reference {_front(xs, h, d):.3f} m")
                 metrics.append(Metric(
                     reference=f"{ref.name} / SPH {method}", time=t, rmse_m=r, mpe_pct=m,
                     tolerance_mpe_pct=tol, passed=judge(m, tol), n_points=used,
-                    detail=f"{n} stations x ∈ [{xs[0] - 0.5 * (xs[1] - xs[0]):.4g}, {xs[-1] + 0.5 * (xs[1] - xs[0]):.4g}] m",
+                    detail=detail,
                     study=(time_key(ref.study, t) or "") if method == ref.judged_method else ""))
             if ref.plot:
                 lines.append({"x": xs, "y": h, "label": ref.name, **ref.style})
