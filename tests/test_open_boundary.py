@@ -144,6 +144,37 @@ def test_jet_tank_outlets_hold_the_water_level():
     assert np.all(np.abs(levels - levels[0]) <= 2 * dx), levels
 
 
+def test_pressure_outlet_holds_a_fed_tank_at_the_imposed_level():
+    """A 0.4 m tank filled to the level z_s = 0.1 m that its 0.1 m bottom outlet imposes (p = ρ0 g z_s),
+    fed through a 0.05 m bottom inlet at 0.2 m/s (the tank would rise 5 cm in 2 s without the outlet):
+    the level stays within 2 Δl of z_s over the whole run (measured at Δl = 10 mm: −0.0043 to
+    +0.0168 m), and the outlet drains most of the inflow on balance (water also comes back through
+    it: that counts as inflow of the outlet zone)."""
+    dx, z_s = 0.01, 0.1
+    cfg = {
+        "case": {"name": "fed-tank"},
+        "domain": {"min": [-0.1, -0.15], "max": [0.5, 0.5]},
+        "particles": {"dx": dx},
+        "physics": {"alpha": 0.05, "density_diffusion": "fourtakas"},
+        "time": {"t_end": 2.0, "output_interval": 0.1},
+        "fluid": [{"shape": "box", "min": [0.0, 0.0], "max": [0.4, z_s]}],
+        "wall": [{"shape": "box", "min": [0.0, 0.0], "max": [0.4, 0.35],
+                  "openings": [{"start": [0.05, 0.0], "end": [0.1, 0.0]}, {"start": [0.25, 0.0], "end": [0.35, 0.0]}]}],
+        "open_boundary": [
+            {"name": "feed", "kind": "inlet", "start": [0.05, 0.0], "end": [0.1, 0.0], "normal": [0.0, 1.0],
+             "velocity": {"mode": "imposed", "value": [0.0, 0.2]}},
+            {"name": "drain", "kind": "outlet", "start": [0.25, 0.0], "end": [0.35, 0.0], "normal": [0.0, 1.0],
+             "velocity": {"mode": "extrapolated"}, "density": {"mode": "pressure", "value": RHO0 * 9.81 * z_s}}],
+    }
+    sim, rows = _run(cfg)
+    level = rows[:, 1] / (RHO0 * 0.4)  # mean level from the fluid mass [m]
+    assert np.all(np.abs(level - z_s) <= 2 * dx), level
+    fed = sim.open_bc.mass_in[0]
+    drained = sim.open_bc.mass_out[1] - sim.open_bc.mass_in[1]
+    assert fed == pytest.approx(RHO0 * 0.2 * 0.05 * 2.0, rel=0.01)
+    assert drained > 0.5 * fed  # net drainage, not only an exchange through the outlet
+
+
 @pytest.mark.parametrize("name", ["channel-flow", "jet-tank", "inflow-wetbed", "dambreak-inflow"])
 def test_open_boundary_case_smoke_run(name):
     cfg = load_case_config(name, dx=0.02, t_end=0.01)

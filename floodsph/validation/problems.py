@@ -139,6 +139,17 @@ DAMBREAK_WETBED = Problem(
         "The study's values are its errors against the (unpublished) experiment, shown for context; ours "
         "are against interFoam on the literature geometry. After ≈ 2.7 s the interFoam meshes differ by "
         "11–23 mm RMS: the later times are less certain.",
+        "Why the 4 % is missed (measured with benchmarks/validation.sh; the bore-front numbers are in the "
+        "detail column at 1.42 s): at 1.42 s the SPH error against interFoam is 5.1 % at Δl = 5 mm (9.4 % at "
+        "10 mm, where the lattice makes the 0.025 m tailwater 0.02 m), 90 % of it over the tailwater side and "
+        "62 % within x ∈ [6.2, 7.8] m: the SPH bore front is at 6.88 m, Stoker's at 6.855 m, interFoam's "
+        "breaking, aerated roller at 7.05 m — SPH is within 4.4 % of Stoker over the whole channel. After the "
+        "wall reflection (≈ 2.7 s) the differences are the reflected bore's position (at 4.78 s SPH's is "
+        "≈ 0.25 m closer to the wall than interFoam's) and a reservoir ≈ 1 cm higher; there the error no "
+        "longer improves with Δl (10.6 → 10.1 % at 4.78 s; the 5 mm run was stopped at 5.4 s (session time), so 6.64 s is scored at 10 mm only: 17.7 %), while interFoam's own 10 mm and 7.5 mm "
+        "meshes differ by 3.3 / 2.5 / 4.6 / 3.7 % (mesh-check rows): the 4 % target is at the reference's "
+        "own mesh uncertainty. The study's values are against the (unpublished) experiment, not interFoam.",
+
         "Stations: 1000 over x ∈ [0.05, 8.85] m (the integral η under-reads within ≈ 2h of the end walls). "
         "Stoker (x0 = 4.65 m, h_l = 0.25 m, h_r = 0.025 m) at 1.42 s is report-only; interFoam itself is "
         "≈ 10 % from Stoker over x ∈ [2.3, 7.2] m.",
