@@ -40,13 +40,10 @@ def _zones_and_constants(run_dir: Path):
 
 
 def _mass_balance(run_dir: Path) -> dict[str, np.ndarray]:
+    from floodsph.output.gauges import read_gauge_csv  # same layout: comment lines, header, numbers
+
     path = Path(run_dir) / "mass_balance.csv"
-    if not path.is_file():
-        return {}
-    lines = [ln for ln in path.read_text(encoding="utf-8").splitlines() if ln.strip() and not ln.startswith("#")]
-    header = lines[0].split(",")
-    rows = np.array([[float(v) for v in ln.split(",")] for ln in lines[1:]]).reshape(-1, len(header))
-    return {name: rows[:, k] for k, name in enumerate(header)}
+    return read_gauge_csv(path)[1] if path.is_file() else {}
 
 
 def channel_series(run_dir: Path, t_steady: float, fit=(0.2, 0.9), mid=(0.3, 0.7)) -> dict:

@@ -200,58 +200,49 @@ INFLOW_NOTES = (
     "interFoam on the same stations; SPH passes the second criterion if its MPE is not larger.",
 )
 
-INFLOW_WETBED = Problem(
-    name="inflow-wetbed",
-    title="Upward inflow from a bed slot into a wet bed (study case 3)",
-    case="inflow-wetbed",
-    score="score_profiles",
-    times=INFLOW_TIMES,
-    references=(
-        ProfileRef("interFoam 5 mm", "eta_integral", _files("vof/wetbed_inflow_t{t}.csv", INFLOW_TIMES),
-                   judged_method="integral", tolerance_mpe_pct=12.0, style=IF_STYLE),
-        ProfileRef("interFoam 5 mm", "eta_contour", _files("vof/wetbed_inflow_t{t}.csv", INFLOW_TIMES),
-                   methods=("threshold",), plot=False),
-    ),
-    baseline=Baseline("ANUGA 5 mm", _files("swe/inflow_only_t{t}.csv", INFLOW_TIMES)),
-    mesh_check=Baseline("interFoam 10 mm", _files("vof/wetbed_inflow_dx10mm_t{t}.csv", INFLOW_TIMES),
-                        column="eta_integral", x_column="x"),
-    tolerance="MPE ≤ 12 % against interFoam 5 mm eta_integral (SPH integral η), and not above ANUGA's MPE",
-    target_dx=0.005,
-    x_range=(0.05, 5.95),
-    notes=INFLOW_NOTES + (
-        "Where the 12 % is missed (measured with benchmarks/validation.sh): at 2.0 s, 14.1 % at Δl = 5 mm "
-        "(21.0 % at 10 mm). The difference sits at the bore fronts, where interFoam's breaking front runs "
-        "≈ 0.1–0.15 m ahead of SPH and ANUGA alike; the SPH error still falls with refinement, and interFoam's "
-        "own 10 mm mesh is 13.8 % from its 5 mm one at that time (the mesh-check row): the reference is not "
-        "converged there either. SPH is closer to interFoam than ANUGA at every time.",
-    ),
+def _slot_problem(name: str, title: str, vof: str, swe: str, tolerance_pct: float, why_missed: str) -> Problem:
+    """A slot-inflow problem (study cases 3–4): interFoam 5 mm profiles ``vof/<vof>_t*.csv`` (judged,
+    and the 10 mm mesh as its check), the ANUGA baseline ``swe/<swe>_t*.csv``, tolerance on the MPE."""
+    interfoam = _files(f"vof/{vof}_t{{t}}.csv", INFLOW_TIMES)
+    return Problem(
+        name=name,
+        title=title,
+        case=name,
+        score="score_profiles",
+        times=INFLOW_TIMES,
+        references=(
+            ProfileRef("interFoam 5 mm", "eta_integral", interfoam, judged_method="integral",
+                       tolerance_mpe_pct=tolerance_pct, style=IF_STYLE),
+            ProfileRef("interFoam 5 mm", "eta_contour", interfoam, methods=("threshold",), plot=False),
+        ),
+        baseline=Baseline("ANUGA 5 mm", _files(f"swe/{swe}_t{{t}}.csv", INFLOW_TIMES)),
+        mesh_check=Baseline("interFoam 10 mm", _files(f"vof/{vof}_dx10mm_t{{t}}.csv", INFLOW_TIMES),
+                            column="eta_integral", x_column="x"),
+        tolerance=f"MPE ≤ {tolerance_pct:g} % against interFoam 5 mm eta_integral (SPH integral η), and not above "
+                  "ANUGA's MPE",
+        target_dx=0.005,
+        x_range=(0.05, 5.95),
+        notes=INFLOW_NOTES + (why_missed,),
+    )
+
+
+INFLOW_WETBED = _slot_problem(
+    "inflow-wetbed", "Upward inflow from a bed slot into a wet bed (study case 3)", "wetbed_inflow", "inflow_only",
+    12.0,
+    "Where the 12 % is missed (measured with benchmarks/validation.sh): at 2.0 s, 14.1 % at Δl = 5 mm "
+    "(21.0 % at 10 mm). The difference sits at the bore fronts, where interFoam's breaking front runs "
+    "≈ 0.1–0.15 m ahead of SPH and ANUGA alike; the SPH error still falls with refinement, and interFoam's "
+    "own 10 mm mesh is 13.8 % from its 5 mm one at that time (the mesh-check row): the reference is not "
+    "converged there either. SPH is closer to interFoam than ANUGA at every time.",
 )
 
-DAMBREAK_INFLOW = Problem(
-    name="dambreak-inflow",
-    title="Dam break meeting a bottom inflow (study case 4)",
-    case="dambreak-inflow",
-    score="score_profiles",
-    times=INFLOW_TIMES,
-    references=(
-        ProfileRef("interFoam 5 mm", "eta_integral", _files("vof/dambreak_inflow_t{t}.csv", INFLOW_TIMES),
-                   judged_method="integral", tolerance_mpe_pct=8.0, style=IF_STYLE),
-        ProfileRef("interFoam 5 mm", "eta_contour", _files("vof/dambreak_inflow_t{t}.csv", INFLOW_TIMES),
-                   methods=("threshold",), plot=False),
-    ),
-    baseline=Baseline("ANUGA 5 mm", _files("swe/dambreak_inflow_t{t}.csv", INFLOW_TIMES)),
-    mesh_check=Baseline("interFoam 10 mm", _files("vof/dambreak_inflow_dx10mm_t{t}.csv", INFLOW_TIMES),
-                        column="eta_integral", x_column="x"),
-    tolerance="MPE ≤ 8 % against interFoam 5 mm eta_integral (SPH integral η), and not above ANUGA's MPE",
-    target_dx=0.005,
-    x_range=(0.05, 5.95),
-    notes=INFLOW_NOTES + (
-        "Where the targets are missed (measured with benchmarks/validation.sh): 9.3 % at 1.5 s and 11.5 % at "
-        "2.0 s at Δl = 5 mm (10.2 and 13.6 % at 10 mm), and at 2.0 s SPH is level with ANUGA (11.52 vs "
-        "11.44 %) rather than closer. The differences sit at the merged bore's front; interFoam's own 10 mm "
-        "mesh is 6.4 / 7.6 % from its 5 mm one at those times (mesh-check rows), so 8 % is within the "
-        "reference's uncertainty of its own resolution; the SPH error at 2.0 s still falls with refinement.",
-    ),
+DAMBREAK_INFLOW = _slot_problem(
+    "dambreak-inflow", "Dam break meeting a bottom inflow (study case 4)", "dambreak_inflow", "dambreak_inflow", 8.0,
+    "Where the targets are missed (measured with benchmarks/validation.sh): 9.3 % at 1.5 s and 11.5 % at "
+    "2.0 s at Δl = 5 mm (10.2 and 13.6 % at 10 mm), and at 2.0 s SPH is level with ANUGA (11.52 vs "
+    "11.44 %) rather than closer. The differences sit at the merged bore's front; interFoam's own 10 mm "
+    "mesh is 6.4 / 7.6 % from its 5 mm one at those times (mesh-check rows), so 8 % is within the "
+    "reference's uncertainty of its own resolution; the SPH error at 2.0 s still falls with refinement.",
 )
 
 # --------------------------------------------------------------------------- classic checks
