@@ -1,4 +1,4 @@
-"""Command line: floodsph run | cases | profile | bench | validate."""
+"""Command line: floodsph run | resume | cases | profile | bench | validate."""
 
 from __future__ import annotations
 
@@ -21,6 +21,24 @@ def _cmd_run(args) -> int:
     try:
         summary, run_dir = run_case(args.case, out=args.out, dx=args.dx, t_end=args.t_end,
                                     overrides=args.set or (), progress=not args.no_progress)
+    except SimulationUnstable as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        print("every frame written before the failure is kept; summary.json records the diagnosis",
+              file=sys.stderr)
+        return EXIT_UNSTABLE
+    print(f"run folder: {run_dir}")
+    return 0
+
+
+def _cmd_resume(args) -> int:
+    from .runner import resume_run
+    from .simulation import SimulationUnstable
+
+    try:
+        summary, run_dir = resume_run(args.run_dir, t_end=args.t_end, progress=not args.no_progress)
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     except SimulationUnstable as exc:
         print(f"error: {exc}", file=sys.stderr)
         print("every frame written before the failure is kept; summary.json records the diagnosis",
@@ -98,6 +116,12 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--set", action="append", metavar="KEY=VALUE", help="override any field, e.g. physics.alpha=0.05")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
     r.set_defaults(func=_cmd_run)
+
+    rs = sub.add_parser("resume", help="continue a stopped or crashed run from its last frame")
+    rs.add_argument("run_dir", type=Path, help="run folder written by 'floodsph run'")
+    rs.add_argument("--t-end", type=float, help="run on to this time [s] instead of the run's own t_end")
+    rs.add_argument("--no-progress", action="store_true", help="no progress bar")
+    rs.set_defaults(func=_cmd_resume)
 
     c = sub.add_parser("cases", help="list the built-in cases")
     c.set_defaults(func=_cmd_cases)

@@ -9,9 +9,13 @@ from .atomic import atomic_write_text
 
 class MassBalanceRecorder:
     """Keeps ``run_dir/mass_balance.csv`` (rewritten atomically at each record): time [s], fluid mass,
-    total in, total out, the balance error (fluid − initial − in + out) and per-zone in/out [kg/m in 2D]."""
+    total in, total out, the balance error (fluid − initial − in + out) and per-zone in/out [kg/m in 2D].
 
-    def __init__(self, run_dir: Path, simulation):
+    With ``resume=True`` the rows already in the file are kept, except those at or after the first
+    time recorded now (a run resumed from a frame rewrites its rows from there on).
+    """
+
+    def __init__(self, run_dir: Path, simulation, resume: bool = False):
         self.path = Path(run_dir) / "mass_balance.csv"
         self.sim = simulation
         names = [z["name"] for z in simulation.zone_masses()]
@@ -21,8 +25,14 @@ class MassBalanceRecorder:
         self.header = ("# floodsph mass balance (2D: kg per metre of width); balance_error = fluid − initial − in + out\n"
                        + ",".join(cols) + "\n")
         self.rows: list[str] = []
+        self._trim = resume and self.path.is_file()
+        if self._trim:
+            self.rows = [line + "\n" for line in self.path.read_text(encoding="utf-8").splitlines()[2:] if line]
 
     def record(self, index: int, time: float, particles) -> None:
+        if self._trim:
+            self.rows = [r for r in self.rows if float(r.split(",", 1)[0]) < time * (1 - 1e-12)]
+            self._trim = False
         sim = self.sim
         fluid = particles.fluid_mass()
         m_in, m_out = sim.mass_in_kg, sim.mass_out_kg

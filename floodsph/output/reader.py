@@ -1,4 +1,5 @@
-"""Reading HDF5 frames back: the list of (index, time, path), one frame as a dict, frame at a time."""
+"""Reading HDF5 frames back: the list of (index, time, path), one frame as a dict, frame at a time,
+and a frame as a :class:`~floodsph.particles.ParticleSet` to restart from."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ import h5py
 import numpy as np
 
 from floodsph.output.writers import FRAMES_DIR
+from floodsph.particles import ParticleSet
 
 DATASETS = ("position", "velocity", "density", "pressure", "mass", "kind", "id", "tracer", "zone")
 _FRAME_RE = re.compile(r"^frame_(\d+)\.h5$")
@@ -71,3 +73,24 @@ def frame_at_time(run_dir: Path, t: float, tol: float = 1e-9, exact: bool = True
             f"no frame at t={t:.9g} s in {run_dir} (nearest {best[1]:.9g} s); available: {available_times_text(run_dir)}"
         )
     return best
+
+
+def particles_from_frame(frame: dict, capacity: int = 0) -> ParticleSet:
+    """The particle state stored in a frame (as :func:`read_frame` returns it), ready to step on.
+
+    Every field the time step reads is in a frame (positions, velocities, densities, masses, kinds,
+    ids, zones, tracers; the symplectic step carries nothing else between steps), so a run resumed
+    from a frame continues the same state. ``capacity`` is a lower bound on the arrays' length.
+    """
+    missing = [name for name in DATASETS if name not in frame]
+    if missing or "next_id" not in frame:
+        raise ValueError(f"frame lacks {', '.join(missing + ([] if 'next_id' in frame else ['next_id']))}; "
+                         "it cannot be restarted from")
+    pos = np.asarray(frame["position"], dtype=np.float64)
+    n = pos.shape[0]
+    ps = ParticleSet.from_arrays(pos, frame["kind"], frame["mass"], frame["density"], vel=frame["velocity"],
+                                 capacity=max(int(capacity), n), tracer=frame["tracer"], zone=frame["zone"])
+    ps.press[:n] = frame["pressure"]
+    ps.ident[:n] = frame["id"]
+    ps.next_id = int(frame["next_id"])
+    return ps

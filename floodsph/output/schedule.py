@@ -39,3 +39,8 @@ class OutputSchedule:
             self._next += 1
             return True
         return False
+
+    def skip_through(self, t: float) -> None:
+        """Mark every output time up to ``t`` [s] (within the tolerance) as written (a resumed run)."""
+        while not self.done and self.times[self._next] <= t + self.tol * max(1.0, t):
+            self._next += 1

@@ -1,0 +1,71 @@
+"""Resuming a run from its last frame continues the same state: the result equals an unbroken run."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from floodsph.cli import main
+from floodsph.output.gauges import read_gauge_csv
+from floodsph.output.reader import frame_times, read_frame
+from floodsph.runner import resume_run, run_case
+
+
+def _state(run_dir):
+    index, time, path = frame_times(run_dir)[-1]
+    f = read_frame(path)
+    order = np.argsort(f["id"])
+    return index, time, {k: f[k][order] for k in ("position", "velocity", "density", "kind", "id", "tracer")}
+
+
+def _pieces(case, tmp_path, t_stop, t_end, dx, overrides):
+    whole = tmp_path / "whole"
+    run_case(case, out=whole, dx=dx, t_end=t_end, overrides=overrides, progress=False, log=lambda m: None)
+    split = tmp_path / "split"
+    run_case(case, out=split, dx=dx, t_end=t_stop, overrides=overrides, progress=False, log=lambda m: None)
+    summary, _ = resume_run(split, t_end=t_end, progress=False, log=lambda m: None)
+    return whole, split, summary
+
+
+def test_resumed_dam_break_equals_the_unbroken_run(tmp_path):
+    over = ["time.output_interval=0.05"]
+    whole, split, summary = _pieces("dambreak-dry", tmp_path, 0.1, 0.2, 0.02, over)
+    assert summary["resumed_from"]["time_s"] == pytest.approx(0.1)
+    assert summary["t_reached_s"] == pytest.approx(0.2)
+    iw, tw, a = _state(whole)
+    i_s, ts, b = _state(split)
+    assert (iw, tw) == (i_s, ts) == (4, pytest.approx(0.2))
+    for key in a:
+        np.testing.assert_allclose(b[key], a[key], rtol=0, atol=1e-9, err_msg=key)
+    assert [e[:2] for e in frame_times(split)] == [e[:2] for e in frame_times(whole)]
+    assert (split / "frames.pvd").read_text() == (whole / "frames.pvd").read_text()
+    _, mw = read_gauge_csv(whole / "mass_balance.csv")
+    _, ms = read_gauge_csv(split / "mass_balance.csv")
+    np.testing.assert_allclose(ms["time_s"], mw["time_s"])
+    np.testing.assert_allclose(ms["fluid_mass_kg"], mw["fluid_mass_kg"], rtol=1e-12)
+
+
+def test_resumed_open_boundary_run_keeps_the_mass_balance_and_ids(tmp_path):
+    over = ["time.output_interval=0.05"]
+    whole, split, summary = _pieces("channel-flow", tmp_path, 0.1, 0.2, 0.02, over)
+    _, mw = read_gauge_csv(whole / "mass_balance.csv")
+    _, ms = read_gauge_csv(split / "mass_balance.csv")
+    assert ms["time_s"].tolist() == pytest.approx(mw["time_s"].tolist())
+    for col in ("fluid_mass_kg", "mass_in_kg", "mass_out_kg"):
+        np.testing.assert_allclose(ms[col], mw[col], rtol=1e-9, atol=1e-9, err_msg=col)
+    assert np.max(np.abs(ms["balance_error_kg"])) < 1e-9 * ms["fluid_mass_kg"][0]
+    assert summary["mass_in_kg"] == pytest.approx(mw["mass_in_kg"][-1], rel=1e-9)
+    _, _, b = _state(split)
+    assert len(np.unique(b["id"])) == len(b["id"])
+    _, _, a = _state(whole)
+    np.testing.assert_array_equal(b["id"], a["id"])
+    np.testing.assert_allclose(b["position"], a["position"], rtol=0, atol=1e-9)
+
+
+def test_resume_refuses_what_it_cannot_continue(tmp_path, capsys):
+    assert main(["resume", str(tmp_path / "nothing")]) == 2
+    assert "no config.toml" in capsys.readouterr().err
+    done = tmp_path / "done"
+    run_case("hydrostatic", out=done, dx=0.02, t_end=0.02, progress=False, log=lambda m: None)
+    assert main(["resume", str(done), "--no-progress"]) == 2
+    assert "already reached t_end" in capsys.readouterr().err
