@@ -69,3 +69,16 @@ def test_resume_refuses_what_it_cannot_continue(tmp_path, capsys):
     run_case("hydrostatic", out=done, dx=0.02, t_end=0.02, progress=False, log=lambda m: None)
     assert main(["resume", str(done), "--no-progress"]) == 2
     assert "already reached t_end" in capsys.readouterr().err
+
+
+def test_the_validation_report_says_when_a_run_was_resumed(tmp_path):
+    root = tmp_path / "root"
+    run = root / "hydrostatic"
+    over = ["time.output_interval=0.05"]
+    run_case("hydrostatic", out=run, dx=0.02, t_end=0.1, overrides=over, progress=False, log=lambda m: None)
+    resume_run(run, t_end=0.2, progress=False, log=lambda m: None)
+    out = tmp_path / "report"
+    main(["validate", "--score-only", str(root), "--out", str(out), "--no-figures"])
+    text = (out / "report.md").read_text()
+    assert "(resumed part)" in text
+    assert "for the part resumed (`floodsph resume`) from t = 0.1 s only" in text

@@ -145,8 +145,8 @@ DAMBREAK_WETBED = Problem(
         "62 % within x ∈ [6.2, 7.8] m: the SPH bore front is at 6.88 m, Stoker's at 6.855 m, interFoam's "
         "breaking, aerated roller at 7.05 m — SPH is within 4.4 % of Stoker over the whole channel. After the "
         "wall reflection (≈ 2.7 s) the differences are the reflected bore's position (at 4.78 s SPH's is "
-        "≈ 0.25 m closer to the wall than interFoam's) and a reservoir ≈ 1 cm higher; there the error no "
-        "longer improves with Δl (10.6 → 10.1 % at 4.78 s; the 5 mm run was stopped at 5.4 s (session time), so 6.64 s is scored at 10 mm only: 17.7 %), while interFoam's own 10 mm and 7.5 mm "
+        "≈ 0.25 m closer to the wall than interFoam's, at 6.64 s ≈ 0.25 m behind it) and a reservoir ≈ 1–1.5 cm higher; there the error "
+        "improves little with Δl (10.6 → 10.1 % at 4.78 s, 17.7 → 15.5 % at 6.64 s from 10 to 5 mm), while interFoam's own 10 mm and 7.5 mm "
         "meshes differ by 3.3 / 2.5 / 4.6 / 3.7 % (mesh-check rows): the 4 % target is at the reference's "
         "own mesh uncertainty. The study's values are against the (unpublished) experiment, not interFoam.",
 

@@ -133,7 +133,9 @@ def _problem_section(r: ProblemResult, out_dir: Path, figures: bool, target_dx=N
             f"- Run cost: Δl = {_num(r.dx, '.4g')} m, {_int(c.get('particles'))} particles at most "
             f"(fluid {_int(c.get('particles_fluid'))}, wall {_int(c.get('particles_wall'))} at the end), "
             f"{_int(c.get('steps'))} steps to t = {_num(c.get('t_reached_s'))} s, wall time {_num(c.get('wall_time_s'), '.1f')} s, "
-            f"{_num(pss / 1e6 if pss is not None else None, '.3g')} M particle-steps/s, {_int(c.get('threads'))} threads")
+            f"{_num(pss / 1e6 if pss is not None else None, '.3g')} M particle-steps/s, {_int(c.get('threads'))} threads"
+            + (f" — for the part resumed (`floodsph resume`) from t = {_num(c['resumed_from'].get('time_s'))} s only"
+               if c.get("resumed_from") else ""))
     if target_dx is not None and r.dx is not None and abs(r.dx - target_dx) > 1e-12:
         lines.append(f"- Note: the tolerance is set for Δl = {target_dx:g} m; this run used Δl = {r.dx:g} m.")
     for note in r.notes:
@@ -196,7 +198,8 @@ def write_report(results: list[ProblemResult], out_dir: Path, json_path: Path | 
         if r.status != "ok":
             verdict += f" ({r.status})"
         lines.append(f"| {r.name} | {_num(r.dx)} | {_int(c.get('particles'))} | {_int(c.get('steps'))} | "
-                     f"{_num(r.wall_time_s, '.1f')} | {_num(pss / 1e6 if pss is not None else None, '.3g')} | "
+                     f"{_num(r.wall_time_s, '.1f')}{' (resumed part)' if c.get('resumed_from') else ''} | "
+                     f"{_num(pss / 1e6 if pss is not None else None, '.3g')} | "
                      f"{sum(bool(m.passed) for m in judged)}/{len(judged)} | {verdict} |")
     lines.append("")
     for r in results:

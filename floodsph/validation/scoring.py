@@ -320,7 +320,8 @@ def time_key(mapping, t: float):
 
 def run_cost(run_dir: Path) -> dict[str, Any]:
     """particles (max), fluid, wall, steps, wall_time_s, particle_steps_per_s, threads, status,
-    t_reached_s, dx_m from the run's ``summary.json`` ({} if it has none)."""
+    t_reached_s, dx_m, resumed_from (a run continued by ``floodsph resume``: its counters cover
+    the resumed part only) from the run's ``summary.json`` ({} if it has none)."""
     p = Path(run_dir) / "summary.json"
     if not p.is_file():
         return {}
@@ -328,7 +329,7 @@ def run_cost(run_dir: Path) -> dict[str, Any]:
     keys = {"particles": "particles_max", "particles_fluid": "particles_fluid", "particles_wall": "particles_wall",
             "steps": "steps", "wall_time_s": "wall_time_s", "particle_steps_per_s": "particle_steps_per_s",
             "threads": "threads", "status": "status", "t_reached_s": "t_reached_s", "t_end_s": "t_end_s",
-            "dx_m": "dx_m", "message": "message"}
+            "dx_m": "dx_m", "message": "message", "resumed_from": "resumed_from"}
     return {k: s.get(v) for k, v in keys.items()}
 
 
