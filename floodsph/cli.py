@@ -14,38 +14,39 @@ EXIT_BAD_INPUT = 2
 EXIT_UNSTABLE = 3
 
 
-def _cmd_run(args) -> int:
-    from .runner import run_case
+def _run_reporting(start, bad_input: tuple[type[Exception], ...] = ()) -> int:
+    """Run ``start()`` (returns (summary, run_dir)); print the run folder, or the diagnosis of an
+    unstable run (exit 3) or of a ``bad_input`` error (exit 2; a bad case file is reported by main)."""
     from .simulation import SimulationUnstable
 
     try:
-        summary, run_dir = run_case(args.case, out=args.out, dx=args.dx, t_end=args.t_end,
-                                    overrides=args.set or (), progress=not args.no_progress)
+        _, run_dir = start()
     except SimulationUnstable as exc:
         print(f"error: {exc}", file=sys.stderr)
         print("every frame written before the failure is kept; summary.json records the diagnosis",
               file=sys.stderr)
         return EXIT_UNSTABLE
+    except CaseConfigError:
+        raise
+    except bad_input as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     print(f"run folder: {run_dir}")
     return 0
+
+
+def _cmd_run(args) -> int:
+    from .runner import run_case
+
+    return _run_reporting(lambda: run_case(args.case, out=args.out, dx=args.dx, t_end=args.t_end,
+                                           overrides=args.set or (), progress=not args.no_progress))
 
 
 def _cmd_resume(args) -> int:
     from .runner import resume_run
-    from .simulation import SimulationUnstable
 
-    try:
-        summary, run_dir = resume_run(args.run_dir, t_end=args.t_end, progress=not args.no_progress)
-    except ValueError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except SimulationUnstable as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        print("every frame written before the failure is kept; summary.json records the diagnosis",
-              file=sys.stderr)
-        return EXIT_UNSTABLE
-    print(f"run folder: {run_dir}")
-    return 0
+    return _run_reporting(lambda: resume_run(args.run_dir, t_end=args.t_end, progress=not args.no_progress),
+                          bad_input=(ValueError,))
 
 
 def _cmd_cases(args) -> int:

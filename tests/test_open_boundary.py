@@ -126,22 +126,37 @@ def test_channel_flow_reaches_the_imposed_steady_state():
     assert np.polyfit(t[late], m_out[late], 1)[0] == pytest.approx(q, rel=0.02)
 
 
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
+    "issue 3, open: the study's pressure outlet (extrapolated velocity, buffer not integrated) does not drain "
+    "an outlet only 2 particles wide. Measured at Δl = 10 mm: the level reaches 0.171 m at 2.52 s (imposed "
+    "0.153 m) and the outlets drain a net 0.4 kg/m of the jet's 25.2 kg/m; at 5 mm (4 across) 0.171 m too. "
+    "benchmarks/outlet_width.py measures the drainage against the outlet width in particles."))
 def test_jet_tank_outlets_hold_the_water_level():
+    """Over the whole jet-tank run the 1500 Pa outlets hold the level within 2 Δl of the level they
+    impose (z_s = p / ρ0 g = 0.153 m) and, after the start-up, drain at least half of what the jet
+    brings in (a level that only rises slowly, with closed outlets, would stay within 2 Δl for a while)."""
     dx = 0.01
-    cfg = load_case_config("jet-tank", dx=dx, t_end=1.5, overrides=["time.output_interval=0.1"])
+    cfg = load_case_config("jet-tank", dx=dx, overrides=["time.output_interval=0.14"])
     case = build_case(cfg)
-    levels = []
+    z_s = 1500.0 / (RHO0 * 9.81)
+    levels, books = [], []
 
-    def level(index, time, p):
+    def record(index, time, p):
         f = p.kind[: p.n] == KIND_FLUID
         x, z = p.pos[: p.n, 0][f], p.pos[: p.n, 1][f]
         away = (np.abs(x - 0.6) > 0.2) & (x > 0.1) & (x < 1.1)  # away from the jet's mound and outlets
         levels.append(np.percentile(z[away], 99.5) + 0.5 * dx)
+        obc = sim.open_bc
+        books.append((time, obc.mass_in[0], (obc.mass_out[1:] - obc.mass_in[1:]).sum()))
 
-    sim = Simulation(case, on_frame=[level])
+    sim = Simulation(case, on_frame=[record])
     sim.run()
     levels = np.array(levels)
-    assert np.all(np.abs(levels - levels[0]) <= 2 * dx), levels
+    t, fed, drained = np.array(books).T
+    late = t >= 0.84 - 1e-9
+    jet_in = fed[-1] - fed[late][0]
+    net_out = drained[-1] - drained[late][0]
+    assert np.all(np.abs(levels - z_s) <= 2 * dx) and net_out >= 0.5 * jet_in, (levels, net_out, jet_in)
 
 
 def test_pressure_outlet_holds_a_fed_tank_at_the_imposed_level():
