@@ -1,4 +1,4 @@
-"""How much a bottom pressure outlet drains, against its width in particles (issue 3 evidence).
+"""How much a bottom pressure outlet drains, against its width and the particle spacing (issue 3 evidence).
 
 A 0.4 m tank holds still water at the level z_s = 0.1 m that its bottom outlet imposes
 (p = ρ0 g z_s, velocity extrapolated: the study's outlet). A 0.05 m bottom inlet feeds
@@ -66,7 +66,7 @@ def main() -> None:
     ap.add_argument("--t-end", type=float, default=3.0, help="run time [s] (default 3)")
     ap.add_argument("--alpha", type=float, default=0.05, help="artificial viscosity α (default 0.05)")
     args = ap.parse_args()
-    print("| Δl [m] | outlet width [m] | particles across | level at t_end [m] (z_s = 0.1) | "
+    print("| Δl [m] | outlet width [m] | particles across | level at t_end [m] (imposed 0.1) | "
           "net drained / fed over the run |")
     print("|---|---|---|---|---|")
     for dx in args.dx:

@@ -127,10 +127,10 @@ def test_channel_flow_reaches_the_imposed_steady_state():
 
 
 @pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
-    "issue 3, open: the study's pressure outlet (extrapolated velocity, buffer not integrated) does not drain "
-    "an outlet only 2 particles wide. Measured at Δl = 10 mm: the level reaches 0.171 m at 2.52 s (imposed "
-    "0.153 m) and the outlets drain a net 0.4 kg/m of the jet's 25.2 kg/m; at 5 mm (4 across) 0.171 m too. "
-    "benchmarks/outlet_width.py measures the drainage against the outlet width in particles."))
+    "issue 3, open: the study's pressure outlet (extrapolated velocity, buffer not integrated) throttles the "
+    "outflow through a narrow opening. Measured at Δl = 10 mm: the level reaches 0.171 m at 2.52 s (imposed "
+    "0.153 m) and the 0.02 m outlets drain a net 0.4 kg/m of the jet's 25.2 kg/m; 0.171 m at 5 mm too. "
+    "benchmarks/outlet_width.py measures the drainage against the outlet width."))
 def test_jet_tank_outlets_hold_the_water_level():
     """Over the whole jet-tank run the 1500 Pa outlets hold the level within 2 Δl of the level they
     impose (z_s = p / ρ0 g = 0.153 m) and, after the start-up, drain at least half of what the jet
