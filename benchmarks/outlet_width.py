@@ -4,8 +4,9 @@ A 0.4 m tank holds still water at the level z_s = 0.1 m that its bottom outlet i
 (p = ρ0 g z_s, velocity extrapolated: the study's outlet). A 0.05 m bottom inlet feeds
 q = 0.004 m²/s (the tank would rise 1 cm/s with the outlet closed). For each (Δl, outlet width)
 the script prints the mean level (fluid mass / ρ0 / 0.4 m) and the outlet's net drainage
-(mass out − mass back in) against the inflow. A working outlet drains about what is fed and holds
-the level near z_s.
+(mass out − mass back in) against the inflow, and the highest pressure of the wall particles lining
+the opening (still water there: ≈ ρ0 g z_s ≈ 1 kPa). A working outlet drains about what is fed and
+holds the level near z_s.
 
     python benchmarks/outlet_width.py                       # Δl = 10 mm, widths 0.02/0.04/0.08 m
     python benchmarks/outlet_width.py --dx 0.005 --width 0.02 0.04 --t-end 3
@@ -17,6 +18,7 @@ import argparse
 
 from floodsph.case.build import build_case
 from floodsph.config.load import validate_config
+from floodsph.particles import KIND_WALL
 from floodsph.simulation import Simulation
 
 RHO0 = 1000.0
@@ -45,14 +47,21 @@ def fed_tank(dx: float, width: float, t_end: float, alpha: float) -> dict:
     }
 
 
-def run(dx: float, width: float, t_end: float, alpha: float) -> list[tuple[float, float, float, float]]:
-    """(t [s], mean level [m], net drained [kg/m], fed [kg/m]) at every output time."""
+def run(dx: float, width: float, t_end: float, alpha: float) -> list[tuple[float, float, float, float, float]]:
+    """(t [s], mean level [m], net drained [kg/m], fed [kg/m], highest pressure of the wall particles
+    lining the outlet [Pa]) at every output time."""
     rows = []
     sim = None
+    x0 = min(0.25, 0.38 - width)
 
     def record(index, time, particles):
         obc = sim.open_bc
-        rows.append((time, particles.fluid_mass() / (RHO0 * 0.4), obc.mass_out[1] - obc.mass_in[1], obc.mass_in[0]))
+        n = particles.n
+        x, z = particles.pos[:n, 0], particles.pos[:n, 1]
+        lining = (particles.kind[:n] == KIND_WALL) & (z < 0.0) & (x > x0 - dx) & (x < x0 + width + dx)
+        p_wall = float(particles.press[:n][lining].max()) if lining.any() else float("nan")
+        rows.append((time, particles.fluid_mass() / (RHO0 * 0.4), obc.mass_out[1] - obc.mass_in[1], obc.mass_in[0],
+                     p_wall))
 
     sim = Simulation(build_case(validate_config(fed_tank(dx, width, t_end, alpha))), on_frame=[record])
     sim.run()
@@ -67,14 +76,14 @@ def main() -> None:
     ap.add_argument("--alpha", type=float, default=0.05, help="artificial viscosity α (default 0.05)")
     args = ap.parse_args()
     print("| Δl [m] | outlet width [m] | particles across | level at t_end [m] (imposed 0.1) | "
-          "net drained / fed over the run |")
-    print("|---|---|---|---|---|")
+          "net drained / fed over the run | highest wall pressure beside the opening at t_end [Pa] |")
+    print("|---|---|---|---|---|---|")
     for dx in args.dx:
         for width in args.width:
             rows = run(dx, width, args.t_end, args.alpha)
-            t, level, drained, fed = rows[-1]
+            t, level, drained, fed, p_wall = rows[-1]
             print(f"| {dx:g} | {width:g} | {round(width / dx)} | {level:.4f} | "
-                  f"{drained:.2f} / {fed:.2f} kg/m = {100 * drained / fed:.0f} % |", flush=True)
+                  f"{drained:.2f} / {fed:.2f} kg/m = {100 * drained / fed:.0f} % | {p_wall:.0f} |", flush=True)
 
 
 if __name__ == "__main__":

@@ -6,7 +6,7 @@
 #   bash benchmarks/validation.sh [ROOT]        # default ROOT = runs/validation-2res
 #
 # Cost on the 2-core development VM: about 4 h in all, most of it the 8.9 m wet-bed dam break at
-# 5 mm (≈ 1.5 h) and the 5 mm jet tank (≈ 15 min); the coarse set takes ≈ 25 min. Figures are
+# 5 mm (≈ 1.5 h) and the 5 mm dam break meeting the inflow (10–20 min); the coarse set takes ≈ 20 min. Figures are
 # drawn for the fine report only.
 set -euo pipefail
 root="${1:-runs/validation-2res}"

@@ -112,12 +112,11 @@ def test_channel_flow_reaches_the_imposed_steady_state():
     # a few %) is the imposed one
     assert np.mean(u_mid[late]) == pytest.approx(u_in, rel=0.02)
     # the pressure line p(x) fitted along the conduit meets the imposed 0 Pa at the outlet; it
-    # falls towards the outlet (a viscous loss). Measured at dx = 10 mm: +61 Pa = 3.1 % of the
-    # inflow's water-hammer pressure ρ0 c0 U (0.06 % in density); at 20 mm 27 %, at the case's
-    # 5 mm 1.99 % (`floodsph validate channel-flow`, which judges the 2 % of issue 3). This
-    # 10 mm bound (5 %) is the coarse, CI-sized state, tracked in the open-boundary issue.
+    # falls towards the outlet (a viscous loss). Measured at dx = 10 mm: +9 Pa = 0.46 % of the
+    # inflow's water-hammer pressure ρ0 c0 U (at 5 mm 0.20 %, `floodsph validate channel-flow`);
+    # before the walls lining the buffers carried the buffers' density: 3.1 % (10 mm), 1.99 % (5 mm).
     scale = RHO0 * c0 * u_in
-    assert abs(np.mean(p_out[late])) <= 0.05 * scale, p_out[late]
+    assert abs(np.mean(p_out[late])) <= 0.02 * scale, p_out[late]
     assert np.mean(dpdx[late]) < 0
     # steady mass flux: in = out = ρ0 U H over the last 1 s, within 2 % (slopes fitted through the
     # 50 samples, since mass crosses in whole particle layers of 1 kg/m)
@@ -128,9 +127,10 @@ def test_channel_flow_reaches_the_imposed_steady_state():
 
 @pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
     "issue 3, open: the study's pressure outlet (extrapolated velocity, buffer not integrated) throttles the "
-    "outflow through a narrow opening. Measured at Δl = 10 mm: the level reaches 0.171 m at 2.52 s (imposed "
-    "0.153 m) and the 0.02 m outlets drain a net 0.4 kg/m of the jet's 25.2 kg/m; 0.171 m at 5 mm too. "
-    "benchmarks/outlet_width.py measures the drainage against the outlet width."))
+    "outflow through an opening only a few particles wide. Measured at Δl = 10 mm: the level reaches 0.168 m "
+    "at 2.52 s (imposed 0.153 m: within 2 Δl) but after 0.84 s the 0.02 m outlets drain a net 5.9 kg/m of the "
+    "jet's 16.8 kg/m (35 %); 0.168 m at 5 mm too. benchmarks/outlet_width.py measures the drainage against "
+    "the outlet width."))
 def test_jet_tank_outlets_hold_the_water_level():
     """Over the whole jet-tank run the 1500 Pa outlets hold the level within 2 Δl of the level they
     impose (z_s = p / ρ0 g = 0.153 m) and, after the start-up, drain at least half of what the jet
@@ -228,3 +228,29 @@ def test_backflow_into_an_inlet_leaves_the_domain_and_keeps_the_buffer_lattice()
     assert np.count_nonzero((p.kind[:n] == KIND_BUFFER) & (p.zone[:n] == 1)) == outlet_buffer + 1
     assert obc.mass_out[0] == p.mass[a] and obc.mass_out[1] == p.mass[b]
     assert p.fluid_mass() == pytest.approx(m_fluid - obc.mass_out.sum(), abs=1e-12)
+
+
+def test_walls_lining_a_buffer_carry_its_density():
+    """Wall particles behind the boundary line and within 2h of the opening take the zone's mean
+    buffer density (the walls of the inlet pipe carry the buffer's pressure); other walls keep theirs."""
+    from floodsph.physics.open_bc import set_lining_wall_density
+    from floodsph.physics.zones import pack_zones
+
+    dx = 0.01
+    case = build_case(validate_config(_tank_with_slot(dx=dx, t_end=0.1)))
+    p, h = case.particles, case.constants.h
+    n = p.n
+    buffer = (p.kind[:n] == KIND_BUFFER) & (p.zone[:n] == 0)
+    p.rho[:n][buffer] = np.linspace(1004.0, 1008.0, buffer.sum())  # mean 1006
+    wall = p.kind[:n] == KIND_WALL
+    p.rho[:n][wall] = 1020.0
+    a = pack_zones(case.zones, 2)
+    set_lining_wall_density(p.pos, p.rho, p.kind, p.zone, n, a["origin"], a["tangent"], a["normal"], a["length"],
+                            a["width"], 2.0 * h)
+    x, z = p.pos[:n, 0], p.pos[:n, 1]
+    width = case.zones[0].width
+    lining = wall & (z < 0.0) & (z >= -width) & (x >= 0.25 - 2 * h) & (x <= 0.35 + 2 * h)
+    assert lining.sum() >= 2 * case.zones[0].layers  # both sides of the slot
+    np.testing.assert_allclose(p.rho[:n][lining], 1006.0)
+    np.testing.assert_array_equal(p.rho[:n][wall & ~lining], 1020.0)
+    np.testing.assert_allclose(p.rho[:n][buffer].mean(), 1006.0)

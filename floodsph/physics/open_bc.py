@@ -5,7 +5,8 @@ forces are evaluated; after the step an inlet buffer particle that crossed the b
 fluid (tagged with the inlet's tracer) and a new buffer particle appears one buffer width behind
 it, a fluid particle entering a buffer becomes a buffer particle of that zone, and a buffer
 particle leaving the buffer's outer edge is deleted. Everything stays inside the fixed-capacity
-arrays; the mass crossing each zone is accumulated for the mass balance. Fluid flowing back into
+arrays; the mass crossing each zone is accumulated for the mass balance. Wall particles lining a
+buffer take the buffer's mean density each step (see :func:`set_lining_wall_density`). Fluid flowing back into
 an inlet's buffer leaves the domain there (the buffer keeps its lattice of particles).
 """
 
@@ -14,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from ..particles import KIND_BUFFER, KIND_DEAD, KIND_FLUID
+from ..particles import KIND_BUFFER, KIND_DEAD, KIND_FLUID, KIND_WALL
 from .zones import DENSITY_HYDROSTATIC, DENSITY_IMPOSED, VELOCITY_IMPOSED, OpenBoundaryZone, pack_zones
 
 
@@ -45,6 +46,35 @@ def set_imposed_quantities(pos, vel, rho, kind, zone, n, zone_vel, vel_mode, rho
         elif rho_mode[zi] == DENSITY_HYDROSTATIC:
             depth = water_level[zi] - pos[a, dim - 1]
             rho[a] = rho0 * (1.0 + rho0 * g * depth / b_tait) ** inv_gamma if depth > 0.0 else rho0
+
+
+@njit(cache=True)
+def set_lining_wall_density(pos, rho, kind, zone, n, origin, tangent, normal, length, width, reach):
+    """Wall particles lining a buffer (behind the boundary line, within ``reach`` of the opening's
+    ends) take the mean density of that zone's buffer particles: the walls of the inlet/outlet
+    pipe carry the buffer's pressure instead of a density pumped up by buffer particles sliding
+    past (dynamic-boundary walls never fall below ρ0, so that pumping only ratchets up)."""
+    nz = origin.shape[0]
+    total = np.zeros(nz)
+    count = np.zeros(nz)
+    for a in range(n):
+        if kind[a] == KIND_BUFFER:
+            total[zone[a]] += rho[a]
+            count[zone[a]] += 1.0
+    for a in range(n):
+        if kind[a] != KIND_WALL:
+            continue
+        for zi in range(nz):
+            if count[zi] == 0.0:
+                continue
+            d = _signed_distance(pos, a, origin, normal, zi)
+            if d < 0.0 and d >= -width[zi]:
+                s = 0.0
+                for k in range(pos.shape[1]):
+                    s += (pos[a, k] - origin[zi, k]) * tangent[zi, k]
+                if -reach <= s <= length[zi] + reach:
+                    rho[a] = total[zi] / count[zi]
+                    break
 
 
 @njit(cache=True)
@@ -132,7 +162,8 @@ class OpenBoundaries:
         return int(np.count_nonzero(self.arrays["is_inlet"][particles.zone[:n][buf]]))
 
     def assign(self, particles, cell_list, t: float) -> None:
-        """Set buffer velocity and density at time t (imposed, then extrapolated from the fluid)."""
+        """Set buffer velocity and density at time t (imposed, then extrapolated from the fluid), and
+        the density of the wall particles lining each buffer (within 2h of the opening)."""
         c = self.constants
         a = self.arrays
         zone_vel = np.array([z.velocity_at(t) for z in self.zones]).reshape(len(self.zones), c.dim)
@@ -141,6 +172,8 @@ class OpenBoundaries:
                                a["water_level"], c.rho0, c.B, 1.0 / c.gamma, c.g)
         if self._has_extrapolated and self.extrapolator is not None:
             self.extrapolator.apply(particles, cell_list, a)
+        set_lining_wall_density(particles.pos, particles.rho, particles.kind, particles.zone, particles.n,
+                                a["origin"], a["tangent"], a["normal"], a["length"], a["width"], 2.0 * c.h)
 
     def update(self, particles) -> bool:
         """Bookkeeping after a step (conversions, creation, deletion); True if it ran out of room."""

@@ -179,13 +179,13 @@ JET_TANK = Problem(
     },
     notes=(
         "Water level (report-only rows): the 1500 Pa outlets should hold the tank near interFoam's ≈ 0.159 m "
-        "(hydrostatic 0.153 m plus the jet's head). The SPH level follows interFoam's to within 2–3 mm up to "
-        "1.4 s, then keeps rising (≈ 1.2 cm above it at 2.52 s at Δl = 5 mm): water first enters through the "
-        "outlets (the tank starts below 0.153 m), which empties their buffers (an outlet buffer is not refilled), "
-        "and afterwards they drain too little — an open item of the open-boundary issue. The level is therefore "
-        "not the cause of the 1.40 s spread miss, which is resolution: the error there falls from 44.6 % at "
-        "Δl = 10 mm to 21.9 % at 5 mm (the 0.02 m jet 2 → 4 particles wide; the case file's 2.5 mm gives 8, "
-        "not run here: ≈ 2 h on 2 cores), and 0.84, 1.96 and 2.52 s are within tolerance at 5 mm.",
+        "(hydrostatic 0.153 m plus the jet's head). At Δl = 5 mm the SPH mean level is 0.154 / 0.158 / 0.161 / "
+        "0.165 m against interFoam's 0.159 m at the four times: water first enters through the outlets (the "
+        "tank starts below 0.153 m), and from ≈ 2 s they drain less than the jet brings in (an outlet 4 "
+        "particles wide throttles the outflow, an open item of the open-boundary issue; "
+        "benchmarks/outlet_width.py). Up to commit 39b9c6c, before the wall particles lining a buffer carried "
+        "the buffer's density, those walls' pressure was pumped up to tens of kPa, the outlets hardly drained, the level reached 0.171 m and the 1.40 s spread missed by 21.9 % (5 mm) / "
+        "44.6 % (10 mm); now every time is within tolerance at both resolutions.",
     ),
     color_by="tracer",
 )
@@ -229,8 +229,8 @@ def _slot_problem(name: str, title: str, vof: str, swe: str, tolerance_pct: floa
 INFLOW_WETBED = _slot_problem(
     "inflow-wetbed", "Upward inflow from a bed slot into a wet bed (study case 3)", "wetbed_inflow", "inflow_only",
     12.0,
-    "Where the 12 % is missed (measured with benchmarks/validation.sh): at 2.0 s, 14.1 % at Δl = 5 mm "
-    "(21.0 % at 10 mm). The difference sits at the bore fronts, where interFoam's breaking front runs "
+    "Where the 12 % is missed (measured with benchmarks/validation.sh): at 2.0 s, 14.3 % at Δl = 5 mm "
+    "(21.7 % at 10 mm; 13.6 % at 10 mm already at 1.5 s). The difference sits at the bore fronts, where interFoam's breaking front runs "
     "≈ 0.1–0.15 m ahead of SPH and ANUGA alike; the SPH error still falls with refinement, and interFoam's "
     "own 10 mm mesh is 13.8 % from its 5 mm one at that time (the mesh-check row): the reference is not "
     "converged there either. SPH is closer to interFoam than ANUGA at every time.",
@@ -239,7 +239,7 @@ INFLOW_WETBED = _slot_problem(
 DAMBREAK_INFLOW = _slot_problem(
     "dambreak-inflow", "Dam break meeting a bottom inflow (study case 4)", "dambreak_inflow", "dambreak_inflow", 8.0,
     "Where the targets are missed (measured with benchmarks/validation.sh): 9.3 % at 1.5 s and 11.5 % at "
-    "2.0 s at Δl = 5 mm (10.2 and 13.6 % at 10 mm), and at 2.0 s SPH is level with ANUGA (11.52 vs "
+    "2.0 s at Δl = 5 mm (10.3 and 13.6 % at 10 mm), and at 2.0 s SPH is level with ANUGA (11.50 vs "
     "11.44 %) rather than closer. The differences sit at the merged bore's front; interFoam's own 10 mm "
     "mesh is 6.4 / 7.6 % from its 5 mm one at those times (mesh-check rows), so 8 % is within the "
     "reference's uncertainty of its own resolution; the SPH error at 2.0 s still falls with refinement.",
