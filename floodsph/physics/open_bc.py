@@ -48,7 +48,7 @@ def set_imposed_quantities(pos, vel, rho, kind, zone, n, zone_vel, vel_mode, rho
             rho[a] = rho0 * (1.0 + rho0 * g * depth / b_tait) ** inv_gamma if depth > 0.0 else rho0
 
 
-@njit(cache=True)
+@njit(parallel=True, cache=True)
 def set_lining_wall_density(pos, rho, kind, zone, n, origin, tangent, normal, length, width, reach):
     """Wall particles lining a buffer (behind the boundary line, within ``reach`` of the opening's
     ends) take the mean density of that zone's buffer particles: the walls of the inlet/outlet
@@ -61,7 +61,7 @@ def set_lining_wall_density(pos, rho, kind, zone, n, origin, tangent, normal, le
         if kind[a] == KIND_BUFFER:
             total[zone[a]] += rho[a]
             count[zone[a]] += 1.0
-    for a in range(n):
+    for a in prange(n):
         if kind[a] != KIND_WALL:
             continue
         for zi in range(nz):
