@@ -26,9 +26,14 @@ Z_S = 0.1  # imposed outlet level [m]
 FEED_Q = 0.004  # inflow per unit width [m²/s]
 
 
+def outlet_start(width: float) -> float:
+    """x [m] where the outlet of this width starts: 0.25 m, or further left for outlets over 0.13 m."""
+    return min(0.25, 0.38 - width)
+
+
 def fed_tank(dx: float, width: float, t_end: float, alpha: float) -> dict:
-    """Case dict: 0.4 m tank, inlet at x ∈ [0.05, 0.1] m, outlet from x0 = min(0.25, 0.38 − width) m."""
-    x0 = min(0.25, 0.38 - width)
+    """Case dict: 0.4 m tank, inlet at x ∈ [0.05, 0.1] m, outlet from :func:`outlet_start`."""
+    x0 = outlet_start(width)
     return {
         "case": {"name": "outlet-width"},
         "domain": {"min": [-0.1, -0.15], "max": [0.5, 0.5]},
@@ -52,7 +57,7 @@ def run(dx: float, width: float, t_end: float, alpha: float) -> list[tuple[float
     lining the outlet [Pa]) at every output time."""
     rows = []
     sim = None
-    x0 = min(0.25, 0.38 - width)
+    x0 = outlet_start(width)
 
     def record(index, time, particles):
         obc = sim.open_bc

@@ -172,4 +172,3 @@ def _run(case: Case, run_dir: Path, progress: bool, log, resume=None) -> tuple[d
         f"({summary['particle_steps_per_s'] / 1e6:.2f} M particle-steps/s, {summary['threads']} threads); "
         f"fluid mass {summary['mass_initial_kg']:.6g} → {summary['mass_final_kg']:.6g} kg/m")
     return summary, run_dir
-

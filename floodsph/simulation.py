@@ -96,11 +96,11 @@ class Simulation:
             self.cell_list.resize(p.capacity)
             self.log(f"particle capacity grown to {p.capacity} (needed {needed})")
 
-    def resume_at(self, time: float, frame_index: int, mass_initial_kg: float,
-                  zone_mass_in=None, zone_mass_out=None) -> None:
+    def resume_at(self, time: float, frame_index: int, mass_initial_kg: float, zone_mass_in, zone_mass_out) -> None:
         """Continue a run from its frame ``frame_index`` at ``time`` [s], whose state ``case.particles``
         already holds: the clock, the frame numbering, the output times already written, the initial
-        fluid mass and the cumulative mass through each open boundary [kg/m in 2D] are restored.
+        fluid mass and the cumulative mass in / out through each open boundary [kg/m in 2D, one
+        value per zone; empty without zones] are restored.
         ``run()`` then rewrites that frame (the same state) and goes on from it."""
         self.time = float(time)
         self.stats.frames = int(frame_index)
@@ -108,8 +108,8 @@ class Simulation:
         self.schedule.skip_through(self.time)
         self.mass_initial_kg = float(mass_initial_kg)
         if self.open_bc is not None:
-            self.open_bc.mass_in[:] = np.asarray(zone_mass_in if zone_mass_in is not None else 0.0, dtype=float)
-            self.open_bc.mass_out[:] = np.asarray(zone_mass_out if zone_mass_out is not None else 0.0, dtype=float)
+            self.open_bc.mass_in[:] = zone_mass_in
+            self.open_bc.mass_out[:] = zone_mass_out
             self._spawn_bound = self.open_bc.spawn_bound(self.particles)
         self.stats.extra["resumed_from"] = {"frame": int(frame_index), "time_s": self.time}
 

@@ -82,10 +82,9 @@ def particles_from_frame(frame: dict, capacity: int = 0) -> ParticleSet:
     ids, zones, tracers; the symplectic step carries nothing else between steps), so a run resumed
     from a frame continues the same state. ``capacity`` is a lower bound on the arrays' length.
     """
-    missing = [name for name in DATASETS if name not in frame]
-    if missing or "next_id" not in frame:
-        raise ValueError(f"frame lacks {', '.join(missing + ([] if 'next_id' in frame else ['next_id']))}; "
-                         "it cannot be restarted from")
+    missing = [name for name in (*DATASETS, "next_id") if name not in frame]
+    if missing:
+        raise ValueError(f"frame lacks {', '.join(missing)}; it cannot be restarted from")
     pos = np.asarray(frame["position"], dtype=np.float64)
     n = pos.shape[0]
     ps = ParticleSet.from_arrays(pos, frame["kind"], frame["mass"], frame["density"], vel=frame["velocity"],

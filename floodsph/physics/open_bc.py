@@ -20,12 +20,14 @@ from .zones import DENSITY_HYDROSTATIC, DENSITY_IMPOSED, VELOCITY_IMPOSED, OpenB
 
 
 @njit(inline="always", cache=True)
-def _signed_distance(pos, a, origin, normal, zi):
-    """(x_a − origin)·n [m]: > 0 on the fluid side of zone zi's boundary."""
-    d = 0.0
+def _zone_coordinate(pos, a, origin, axis, zi):
+    """(x_a − origin)·axis[zi] [m]. With the zone normals: the signed distance from zone zi's
+    boundary line (> 0 on the fluid side); with its tangents: the position along its segment
+    (in [0, length] over the opening)."""
+    s = 0.0
     for k in range(pos.shape[1]):
-        d += (pos[a, k] - origin[zi, k]) * normal[zi, k]
-    return d
+        s += (pos[a, k] - origin[zi, k]) * axis[zi, k]
+    return s
 
 
 @njit(parallel=True, cache=True)
@@ -67,11 +69,9 @@ def set_lining_wall_density(pos, rho, kind, zone, n, origin, tangent, normal, le
         for zi in range(nz):
             if count[zi] == 0.0:
                 continue
-            d = _signed_distance(pos, a, origin, normal, zi)
+            d = _zone_coordinate(pos, a, origin, normal, zi)
             if d < 0.0 and d >= -width[zi]:
-                s = 0.0
-                for k in range(pos.shape[1]):
-                    s += (pos[a, k] - origin[zi, k]) * tangent[zi, k]
+                s = _zone_coordinate(pos, a, origin, tangent, zi)
                 if -reach <= s <= length[zi] + reach:
                     rho[a] = total[zi] / count[zi]
                     break
@@ -96,7 +96,7 @@ def update_buffers(pos, vel, rho, mass, kind, zone, tracer, ident, n, next_id,
         ka = kind[a]
         if ka == KIND_BUFFER:
             zi = zone[a]
-            d = _signed_distance(pos, a, origin, normal, zi)
+            d = _zone_coordinate(pos, a, origin, normal, zi)
             if d >= 0.0:
                 # crossed into the fluid: becomes fluid; an inlet refills its buffer behind it
                 if is_inlet[zi]:
@@ -122,11 +122,9 @@ def update_buffers(pos, vel, rho, mass, kind, zone, tracer, ident, n, next_id,
                 kind[a] = KIND_DEAD  # left the buffer's outer edge; compacted at the next sort
         elif ka == KIND_FLUID:
             for zi in range(n_zones):
-                d = _signed_distance(pos, a, origin, normal, zi)
+                d = _zone_coordinate(pos, a, origin, normal, zi)
                 if d < 0.0 and d >= -width[zi]:
-                    s = 0.0
-                    for k in range(dim):
-                        s += (pos[a, k] - origin[zi, k]) * tangent[zi, k]
+                    s = _zone_coordinate(pos, a, origin, tangent, zi)
                     if 0.0 <= s <= length[zi]:
                         # outlet: the particle joins the buffer and drifts out with it; inlet
                         # (backflow): it leaves the domain, so the inlet's buffer lattice keeps its
