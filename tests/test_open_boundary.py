@@ -129,8 +129,8 @@ def test_channel_flow_reaches_the_imposed_steady_state():
     "issue 3, open: the study's pressure outlet (extrapolated velocity, buffer not integrated) throttles the "
     "outflow through an opening only a few particles wide. Measured at Δl = 10 mm: the level reaches 0.168 m "
     "at 2.52 s (imposed 0.153 m: within 2 Δl) but after 0.84 s the 0.02 m outlets drain a net 5.9 kg/m of the "
-    "jet's 16.8 kg/m (35 %); 0.168 m at 5 mm too. benchmarks/outlet_width.py measures the drainage against "
-    "the outlet width."))
+    "jet's 16.8 kg/m (35 %) (pytest --runxfail prints these); at 5 mm the mean level of docs/validation/"
+    "report.md is 0.165 m at 2.52 s. benchmarks/outlet_width.py measures the drainage against the outlet width."))
 def test_jet_tank_outlets_hold_the_water_level():
     """Over the whole jet-tank run the 1500 Pa outlets hold the level within 2 Δl of the level they
     impose (z_s = p / ρ0 g = 0.153 m) and, after the start-up, drain at least half of what the jet
