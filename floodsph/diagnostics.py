@@ -57,6 +57,30 @@ def classify_particles(pos, vel, rho, kind, n, lo, hi, rho_lo, rho_hi, problem):
     return bad
 
 
+@njit(cache=True)
+def remove_outside(pos, kind, mass, n, lo, hi):
+    """Mark every fluid particle whose (finite) position lies outside the box [lo, hi] dead (compacted
+    at the next sort); returns (count removed, their mass [kg/m in 2D]). Non-finite positions are left
+    to the health check."""
+    dim = pos.shape[1]
+    count = 0
+    removed = 0.0
+    for a in range(n):
+        if kind[a] != KIND_FLUID:
+            continue
+        outside = False
+        finite = True
+        for k in range(dim):
+            x = pos[a, k]
+            finite = finite and math.isfinite(x)
+            outside = outside or x < lo[k] or x > hi[k]
+        if outside and finite:
+            kind[a] = KIND_DEAD
+            count += 1
+            removed += mass[a]
+    return count, removed
+
+
 @dataclass
 class Instability:
     """What went wrong, where and when; ``str()`` is the message shown to the user."""
@@ -87,6 +111,11 @@ class HealthCheck:
         self.rho_lo = 0.5 * rho0
         self.rho_hi = 1.5 * rho0
         self._problem = np.zeros(capacity, dtype=np.int8)
+
+    def remove_leavers(self, particles) -> tuple[int, float]:
+        """``domain.on_exit = "remove"``: remove the fluid particles outside the box; (count, mass [kg/m in 2D])."""
+        count, removed = remove_outside(particles.pos, particles.kind, particles.mass, particles.n, self.lo, self.hi)
+        return int(count), float(removed)
 
     def work_arrays(self) -> list[np.ndarray]:
         """The particle-sized work arrays this check holds (for memory accounting)."""
@@ -151,7 +180,8 @@ def likely_causes(instability: Instability, particles, c0: float, dx: float, cfl
                 near_wall += 1
     if instability.problem.startswith("position outside"):
         out.append("particles left the domain: if they passed through a wall, give the wall at least "
-                   "ceil(2h/dx) layers and lower time.cfl; if they splashed over it, enlarge [domain]")
+                   "ceil(2h/dx) layers and lower time.cfl; if they splashed over it, enlarge [domain], or set "
+                   'domain.on_exit = "remove" to let spilt water leave (it is booked in the mass balance)')
     elif instability.problem.startswith("density"):
         out.append("the fluid density left [0.5, 1.5] ρ0: pressure waves too strong for c0, or particles "
                    f"pushed into a wall; lower time.cfl (now {cfl:g}) or add density diffusion "

@@ -132,11 +132,12 @@ def resume_run(run_dir: Path, t_end: float | None = None, progress: bool = True,
 
 
 def _mass_balance_state(path: Path, time: float, zone_names: list[str], fluid_mass_now: float) -> dict:
-    """Initial fluid mass and per-zone cumulative in/out [kg/m in 2D] at ``time`` from mass_balance.csv."""
+    """Initial fluid mass, per-zone cumulative in/out and the mass removed outside the domain [kg/m in 2D]
+    at ``time`` from mass_balance.csv."""
     if not path.is_file():
         if zone_names:
             raise ValueError(f"{path} is missing: the open-boundary mass counters cannot be restored")
-        return {"initial": fluid_mass_now, "in": [], "out": []}
+        return {"initial": fluid_mass_now, "in": [], "out": [], "left": 0.0}
     _, cols = read_gauge_csv(path)
     times = cols["time_s"]
     k = int(np.argmin(np.abs(times - time)))
@@ -144,7 +145,8 @@ def _mass_balance_state(path: Path, time: float, zone_names: list[str], fluid_ma
         raise ValueError(f"{path} has no row at t = {time:.9g} s, the frame being resumed from")
     return {"initial": float(cols["fluid_mass_kg"][0]),
             "in": [float(cols[f"{name}_in_kg"][k]) for name in zone_names],
-            "out": [float(cols[f"{name}_out_kg"][k]) for name in zone_names]}
+            "out": [float(cols[f"{name}_out_kg"][k]) for name in zone_names],
+            "left": float(cols["mass_left_domain_kg"][k]) if "mass_left_domain_kg" in cols else 0.0}
 
 
 def _run(case: Case, run_dir: Path, progress: bool, log, resume=None, manifest=None) -> tuple[dict, Path]:
@@ -174,7 +176,7 @@ def _run(case: Case, run_dir: Path, progress: bool, log, resume=None, manifest=N
     sim = Simulation(case, on_frame=callbacks, progress=bar, log=log)
     if resuming:
         index, time, balance = resume
-        sim.resume_at(time, index, balance["initial"], balance["in"], balance["out"])
+        sim.resume_at(time, index, balance["initial"], balance["in"], balance["out"], balance["left"])
     sim.on_frame.append(MassBalanceRecorder(run_dir, sim, resume=resuming, manifest=manifest).record)
     if manifest is not None:  # one manifest update before and one after each output frame
         sim.on_frame = [manifest.batched(sim.on_frame, lambda index: frame_products(cfg, index))]
@@ -208,6 +210,9 @@ def _run(case: Case, run_dir: Path, progress: bool, log, resume=None, manifest=N
     log(f"  {summary['steps']} steps to t = {summary['t_reached_s']:.4g} s in {summary['wall_time_s']:.1f} s "
         f"({summary['particle_steps_per_s'] / 1e6:.2f} M particle-steps/s, {summary['threads']} threads); "
         f"fluid mass {summary['mass_initial_kg']:.6g} → {summary['mass_final_kg']:.6g} kg/m")
+    if summary["particles_left_domain"]:
+        log(f"  {summary['particles_left_domain']} fluid particles left the domain and were removed "
+            f"({summary['mass_left_domain_kg']:.6g} kg/m, in mass_balance.csv)")
     return summary, run_dir
 
 

@@ -94,6 +94,9 @@ class Simulation:
         self.stop_reason: str | None = None  #: set by :meth:`request_stop`; honoured after the current step
         self._last_frame_time = -math.inf
         self.mass_initial_kg = self.particles.fluid_mass()
+        self.remove_leavers = case.config.domain.on_exit == "remove"
+        self.mass_left_domain_kg = 0.0  #: fluid mass removed outside the domain box (on_exit = "remove") [kg/m in 2D]
+        self.particles_left_domain = 0
         zones = getattr(case, "zones", [])
         self.open_bc = None
         self._spawn_bound = 0
@@ -113,17 +116,19 @@ class Simulation:
             self.cell_list.resize(p.capacity)
             self.log(f"particle capacity grown to {p.capacity} (needed {needed})")
 
-    def resume_at(self, time: float, frame_index: int, mass_initial_kg: float, zone_mass_in, zone_mass_out) -> None:
+    def resume_at(self, time: float, frame_index: int, mass_initial_kg: float, zone_mass_in, zone_mass_out,
+                  mass_left_domain_kg: float = 0.0) -> None:
         """Continue a run from its frame ``frame_index`` at ``time`` [s], whose state ``case.particles``
         already holds: the clock, the frame numbering, the output times already written, the initial
-        fluid mass and the cumulative mass in / out through each open boundary [kg/m in 2D, one
-        value per zone; empty without zones] are restored.
+        fluid mass, the cumulative mass in / out through each open boundary [kg/m in 2D, one
+        value per zone; empty without zones] and the mass removed outside the domain are restored.
         ``run()`` then rewrites that frame (the same state) and goes on from it."""
         self.time = float(time)
         self.stats.frames = int(frame_index)
         self.stats.t_reached_s = self.time
         self.schedule.skip_through(self.time)
         self.mass_initial_kg = float(mass_initial_kg)
+        self.mass_left_domain_kg = float(mass_left_domain_kg)
         if self.open_bc is not None:
             self.open_bc.mass_in[:] = zone_mass_in
             self.open_bc.mass_out[:] = zone_mass_out
@@ -219,6 +224,10 @@ class Simulation:
                 s.particles_max = max(s.particles_max, n)
                 s.dt_min_s = min(s.dt_min_s, dt)
                 s.dt_max_s = max(s.dt_max_s, dt)
+                if self.remove_leavers:
+                    count, mass = self.health.remove_leavers(self.particles)
+                    self.particles_left_domain += count
+                    self.mass_left_domain_kg += mass
                 problem = self.health.check(self.particles, t_new, s.steps)
                 if problem is not None:
                     s.status = "unstable"
@@ -285,6 +294,8 @@ class Simulation:
             "warnings": list(getattr(self.case, "warnings", [])),
             "mass_in_kg": self.mass_in_kg,
             "mass_out_kg": self.mass_out_kg,
+            "mass_left_domain_kg": self.mass_left_domain_kg,
+            "particles_left_domain": self.particles_left_domain,
             "particles_buffer": p.count(KIND_BUFFER),
             "zones": self.zone_masses(),
             **s.extra,

@@ -46,10 +46,16 @@ class CaseInfo(_Model):
 
 
 class Domain(_Model):
-    """[domain]: the axis-aligned box particles must stay in (a particle leaving it stops the run)."""
+    """[domain]: the axis-aligned box the particles live in."""
 
     min: Vec = Field(description="Lower corner [x, z] in m (required); its length sets the dimension.")
     max: Vec = Field(description="Upper corner [x, z] in m (required); > min on every axis.")
+    on_exit: Literal["stop", "remove"] = Field(
+        "stop", description='What a fluid particle leaving the box does: "stop" (default) — the run stops as '
+        'unstable, with a diagnosis (a particle through a wall is a failure); "remove" — it is removed at the end '
+        "of the step and its mass booked as mass_left_domain_kg (summary.json, mass_balance.csv): water "
+        "spilling over a wall or out of an open top, as an open-topped VOF domain loses it. A non-finite "
+        "particle stops the run either way.")
 
     @model_validator(mode="after")
     def _extent(self) -> "Domain":

@@ -10,7 +10,9 @@ from .run_folder import MASS_BALANCE_NAME
 
 class MassBalanceRecorder:
     """Keeps ``run_dir/mass_balance.csv`` (rewritten atomically at each record): time [s], fluid mass,
-    total in, total out, the balance error (fluid − initial − in + out) and per-zone in/out [kg/m in 2D].
+    total in, total out through open boundaries, the mass removed outside the domain box
+    (``domain.on_exit = "remove"``), the balance error (fluid − initial − in + out + left) and per-zone in/out
+    [kg/m in 2D].
 
     With ``resume=True`` the rows already in the file are kept, except those at or after the first
     time recorded now (a run resumed from a frame rewrites its rows from there on). With a
@@ -22,10 +24,10 @@ class MassBalanceRecorder:
         self.manifest = manifest
         self.sim = simulation
         names = [z["name"] for z in simulation.zone_masses()]
-        cols = ["time_s", "fluid_mass_kg", "mass_in_kg", "mass_out_kg", "balance_error_kg"]
+        cols = ["time_s", "fluid_mass_kg", "mass_in_kg", "mass_out_kg", "mass_left_domain_kg", "balance_error_kg"]
         for name in names:
             cols += [f"{name}_in_kg", f"{name}_out_kg"]
-        self.header = ("# floodsph mass balance (2D: kg per metre of width); balance_error = fluid − initial − in + out\n"
+        self.header = ("# floodsph mass balance (2D: kg per metre of width); balance_error = fluid − initial − in + out + left\n"
                        + ",".join(cols) + "\n")
         self.rows: list[str] = []
         self._trim = resume and self.path.is_file()
@@ -38,8 +40,8 @@ class MassBalanceRecorder:
             self._trim = False
         sim = self.sim
         fluid = particles.fluid_mass()
-        m_in, m_out = sim.mass_in_kg, sim.mass_out_kg
-        values = [time, fluid, m_in, m_out, fluid - sim.mass_initial_kg - m_in + m_out]
+        m_in, m_out, m_left = sim.mass_in_kg, sim.mass_out_kg, sim.mass_left_domain_kg
+        values = [time, fluid, m_in, m_out, m_left, fluid - sim.mass_initial_kg - m_in + m_out + m_left]
         for z in sim.zone_masses():
             values += [z["mass_in_kg"], z["mass_out_kg"]]
         self.rows.append(",".join(f"{v:.12g}" for v in values) + "\n")
