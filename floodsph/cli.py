@@ -76,7 +76,8 @@ def _cmd_run(args) -> int:
 
     return _run_reporting(lambda: run_case(args.case, out=args.out, dx=args.dx, t_end=args.t_end,
                                            overrides=args.set or (), progress=not args.no_progress,
-                                           overwrite=args.overwrite, limits=_limits(args), log=log_line),
+                                           overwrite=args.overwrite, limits=_limits(args), log=log_line,
+                                           profile=args.profile),
                           bad_input=(RunFolderError,))
 
 
@@ -84,7 +85,7 @@ def _cmd_resume(args) -> int:
     from .runner import resume_run
 
     return _run_reporting(lambda: resume_run(args.run_dir, t_end=args.t_end, progress=not args.no_progress,
-                                             limits=_limits(args), log=log_line),
+                                             limits=_limits(args), log=log_line, profile=args.profile),
                           bad_input=(ValueError,))
 
 
@@ -217,6 +218,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--overwrite", action="store_true",
                    help="write into a non-empty folder floodsph did not write (its files are kept; "
                         "refused if one is where a product goes)")
+    r.add_argument("--profile", action="store_true",
+                   help="time every phase of the step and print the table at the end (also in summary.json)")
     _add_budget_flags(r)
     r.set_defaults(func=_cmd_run)
 
@@ -224,6 +227,8 @@ def build_parser() -> argparse.ArgumentParser:
     rs.add_argument("run_dir", type=Path, help="run folder written by 'floodsph run'")
     rs.add_argument("--t-end", type=positive_float, help="run on to this time [s] instead of the run's own t_end")
     rs.add_argument("--no-progress", action="store_true", help="no progress bar")
+    rs.add_argument("--profile", action="store_true",
+                    help="time every phase of the step and print the table at the end (also in summary.json)")
     _add_budget_flags(rs)
     rs.set_defaults(func=_cmd_resume)
 

@@ -30,6 +30,7 @@ from .output.run_folder import (
 from .output.summary import write_summary
 from .output.writers import FrameWriter, write_frame_h5
 from .particles import KIND_FLUID, KIND_WALL
+from .profiling import format_profile
 from .progress import ProgressBar
 from .simulation import Simulation, SimulationInterrupted, SimulationUnstable
 
@@ -57,8 +58,9 @@ def frame_attrs(case: Case) -> dict:
 
 def run_case(source, out: Path | None = None, dx: float | None = None, t_end: float | None = None,
              overrides=(), progress: bool = True, log=print, overwrite: bool = False,
-             limits: BudgetLimits | None = None) -> tuple[dict, Path]:
+             limits: BudgetLimits | None = None, profile: bool = False) -> tuple[dict, Path]:
     """Validate, budget, build and run a case; returns (summary, run_dir).
+    ``profile``: time every phase of the step (summary["profile"], printed through ``log``).
 
     Raises :class:`floodsph.config.errors.CaseConfigError` before any compute for bad input (its
     subclass :class:`floodsph.budget.BudgetExceeded` for a run over ``limits``, default
@@ -77,11 +79,11 @@ def run_case(source, out: Path | None = None, dx: float | None = None, t_end: fl
     manifest = plan.prepare(cfg.case.name)
     manifest.write_text(run_dir / CONFIG_NAME, config_to_toml(cfg))
     log(f"floodsph: case '{cfg.case.name}' → {run_dir}")
-    return _run(case, run_dir, progress, log, manifest=manifest)
+    return _run(case, run_dir, progress, log, manifest=manifest, profile=profile)
 
 
 def resume_run(run_dir: Path, t_end: float | None = None, progress: bool = True, log=print,
-               limits: BudgetLimits | None = None) -> tuple[dict, Path]:
+               limits: BudgetLimits | None = None, profile: bool = False) -> tuple[dict, Path]:
     """Continue the run in ``run_dir`` from its last complete frame, to its ``t_end`` or a later one.
 
     The case is the run's own ``config.toml``; the particle state is the frame's (everything the
@@ -128,7 +130,7 @@ def resume_run(run_dir: Path, t_end: float | None = None, progress: bool = True,
         with recorded(manifest, config_path):
             atomic_write_text(config_path, config_to_toml(cfg))
     log(f"floodsph: resuming case '{cfg.case.name}' in {run_dir} from frame {index} at t = {time:.6g} s")
-    return _run(case, run_dir, progress, log, resume=(index, time, balance), manifest=manifest)
+    return _run(case, run_dir, progress, log, resume=(index, time, balance), manifest=manifest, profile=profile)
 
 
 def _mass_balance_state(path: Path, time: float, zone_names: list[str], fluid_mass_now: float) -> dict:
@@ -149,7 +151,8 @@ def _mass_balance_state(path: Path, time: float, zone_names: list[str], fluid_ma
             "left": float(cols["mass_left_domain_kg"][k]) if "mass_left_domain_kg" in cols else 0.0}
 
 
-def _run(case: Case, run_dir: Path, progress: bool, log, resume=None, manifest=None) -> tuple[dict, Path]:
+def _run(case: Case, run_dir: Path, progress: bool, log, resume=None, manifest=None,
+         profile: bool = False) -> tuple[dict, Path]:
     """Attach the outputs (frames, gauges, mass balance), step to t_end, write summary.json;
     every file is listed in ``manifest`` (a :class:`RunManifest`, None for a folder without one)."""
     cfg = case.config
@@ -173,7 +176,7 @@ def _run(case: Case, run_dir: Path, progress: bool, log, resume=None, manifest=N
                                threshold=cfg.output.surface_threshold, resume=resuming, manifest=manifest)
         callbacks.append(lambda index, time, particles: gauges.record(time, particles))
     bar = ProgressBar(cfg.time.t_end, label=cfg.case.name, enabled=progress)
-    sim = Simulation(case, on_frame=callbacks, progress=bar, log=log)
+    sim = Simulation(case, on_frame=callbacks, progress=bar, log=log, profile=profile)
     if resuming:
         index, time, balance = resume
         sim.resume_at(time, index, balance["initial"], balance["in"], balance["out"], balance["left"])
@@ -210,6 +213,9 @@ def _run(case: Case, run_dir: Path, progress: bool, log, resume=None, manifest=N
     log(f"  {summary['steps']} steps to t = {summary['t_reached_s']:.4g} s in {summary['wall_time_s']:.1f} s "
         f"({summary['particle_steps_per_s'] / 1e6:.2f} M particle-steps/s, {summary['threads']} threads); "
         f"fluid mass {summary['mass_initial_kg']:.6g} → {summary['mass_final_kg']:.6g} kg/m")
+    if "profile" in summary:
+        for line in format_profile(summary["profile"]):
+            log(line)
     if summary["particles_left_domain"]:
         log(f"  {summary['particles_left_domain']} fluid particles left the domain and were removed "
             f"({summary['mass_left_domain_kg']:.6g} kg/m, in mass_balance.csv)")

@@ -18,6 +18,7 @@ from .physics.eos import update_pressure
 from .physics.forces import RateEvaluator
 from .physics.mdbc import SLIP_MODES, MdbcWalls
 from .physics.open_bc import OpenBoundaries
+from .profiling import NULL_TIMER, PhaseTimer
 
 #: cells are this much wider than the support 2h, so the half-step evaluation on the cell list
 #: built at step start still finds every pair (a particle moves ≪ 1 % of h per half step).
@@ -67,9 +68,11 @@ class Simulation:
     ``on_frame(index, time, particles)`` callbacks (writers, gauges) fire at every output time,
     including t = 0; ``progress`` is an object with ``update(dt, t, steps)`` and ``close()``.
     ``pair_loop`` selects the RateEvaluator's pair loop ("symmetric" or the "gather" reference).
+    ``profile``: time every phase of the step (floodsph.profiling); the summary then has a "profile" entry.
     """
 
-    def __init__(self, case, on_frame=(), progress=None, log=None, extrapolator=None, pair_loop: str = "symmetric"):
+    def __init__(self, case, on_frame=(), progress=None, log=None, extrapolator=None, pair_loop: str = "symmetric",
+                 profile: bool = False):
         self.case = case
         self.log = log or (lambda message: None)
         self.constants = case.constants
@@ -84,6 +87,10 @@ class Simulation:
         if walls.condition == "mdbc":
             self.mdbc = MdbcWalls(case.wall_ghosts, self.rates.kern, c.rho0, SLIP_MODES[walls.slip])
         self.integrator = SymplecticIntegrator(c, self.rates, wall_continuity=self.mdbc is None)
+        self.timer = PhaseTimer() if profile else NULL_TIMER
+        self._profile_t0: float | None = None
+        self._profile_s = 0.0
+        self.rates.timer = self.integrator.timer = self.timer
         self.health = HealthCheck(case.domain_min, case.domain_max, c.rho0, self.particles.capacity)
         tcfg = case.config.time
         self.schedule = OutputSchedule(tcfg.t_end, tcfg.output_interval, tcfg.output_times)
@@ -94,6 +101,8 @@ class Simulation:
         self.stop_reason: str | None = None  #: set by :meth:`request_stop`; honoured after the current step
         self._last_frame_time = -math.inf
         self.mass_initial_kg = self.particles.fluid_mass()
+        self.speed_max_ms = 0.0  #: largest fluid speed seen at an output frame [m/s] (the Mach check)
+        self.speed_max_time_s = 0.0
         self.remove_leavers = case.config.domain.on_exit == "remove"
         self.mass_left_domain_kg = 0.0  #: fluid mass removed outside the domain box (on_exit = "remove") [kg/m in 2D]
         self.particles_left_domain = 0
@@ -151,6 +160,13 @@ class Simulation:
     def _emit_frame(self) -> None:
         t0 = _time.perf_counter()
         self.refresh_pressure()
+        p = self.particles
+        fluid = p.kind[:p.n] == KIND_FLUID
+        if fluid.any():
+            v = p.vel[:p.n][fluid]
+            speed = float(np.sqrt(np.max(np.einsum("ij,ij->i", v, v))))
+            if speed > self.speed_max_ms:
+                self.speed_max_ms, self.speed_max_time_s = speed, self.time
         for callback in self.on_frame:
             callback(self.stats.frames, self.time, self.particles)
         self.stats.frames += 1
@@ -164,16 +180,23 @@ class Simulation:
         lining a buffer take its density, over mDBC's) → symplectic step → open-boundary bookkeeping.
         """
         p = self.particles
+        timer = self.timer
         if self.open_bc is not None and p.n + self._spawn_bound > p.capacity:
             self.ensure_capacity(p.n + self._spawn_bound)
-        self.cell_list.sort(p, self.scratch)
+        with timer.phase("sort"):
+            self.cell_list.sort(p, self.scratch)
         if self.mdbc is not None:
-            self.mdbc.apply(p, self.cell_list)
+            with timer.phase("mdbc"):
+                self.mdbc.apply(p, self.cell_list)
         if self.open_bc is not None:
-            self.open_bc.assign(p, self.cell_list, self.time)
+            with timer.phase("open_boundaries_assign"):
+                self.open_bc.assign(p, self.cell_list, self.time)
         dt = self.integrator.step(p, self.cell_list, dt_cap)
-        if self.open_bc is not None and self.open_bc.update(p):
-            self.ensure_capacity(p.n + self._spawn_bound)
+        if self.open_bc is not None:
+            with timer.phase("open_boundaries_update"):
+                grown = self.open_bc.update(p)
+            if grown:
+                self.ensure_capacity(p.n + self._spawn_bound)
         return dt
 
     @property
@@ -224,11 +247,14 @@ class Simulation:
                 s.particles_max = max(s.particles_max, n)
                 s.dt_min_s = min(s.dt_min_s, dt)
                 s.dt_max_s = max(s.dt_max_s, dt)
+                timer = self.timer
                 if self.remove_leavers:
-                    count, mass = self.health.remove_leavers(self.particles)
+                    with timer.phase("domain_exit"):
+                        count, mass = self.health.remove_leavers(self.particles)
                     self.particles_left_domain += count
                     self.mass_left_domain_kg += mass
-                problem = self.health.check(self.particles, t_new, s.steps)
+                with timer.phase("health"):
+                    problem = self.health.check(self.particles, t_new, s.steps)
                 if problem is not None:
                     s.status = "unstable"
                     s.message = str(problem)
@@ -239,14 +265,21 @@ class Simulation:
                 self.time = t_new
                 s.t_reached_s = t_new
                 if self.schedule.reached(t_new):
-                    self._emit_frame()
+                    with timer.phase("output"):
+                        self._emit_frame()
                 if self.progress is not None:
-                    self.progress.update(dt, self.time, s.steps)
+                    with timer.phase("progress"):
+                        self.progress.update(dt, self.time, s.steps)
+                if s.steps == 1:  # the profile leaves out the first step: it carries the JIT compile / cache load
+                    self.timer.reset()
+                    self._profile_t0 = _time.perf_counter()
                 if self.stop_reason is not None and not self.schedule.done:
                     self._stop_here()
             s.status = "completed"
         finally:
-            s.loop_time_s = _time.perf_counter() - loop_start
+            loop_end = _time.perf_counter()
+            s.loop_time_s = loop_end - loop_start
+            self._profile_s = loop_end - self._profile_t0 if self._profile_t0 is not None else 0.0
             if self.progress is not None:
                 self.progress.close()
         return s
@@ -298,5 +331,9 @@ class Simulation:
             "particles_left_domain": self.particles_left_domain,
             "particles_buffer": p.count(KIND_BUFFER),
             "zones": self.zone_masses(),
+            "time_step": {**self.integrator.dt_stats.report(), "speed_max_ms": self.speed_max_ms,
+                          "speed_max_time_s": self.speed_max_time_s, "mach_max": self.speed_max_ms / c.c0},
+            **({"profile": self.timer.report(self._profile_s, max(s.steps - 1, 0), steady_steps)}
+               if self.timer.enabled else {}),
             **s.extra,
         }

@@ -3,6 +3,7 @@
 import math
 
 import numpy as np
+import pytest
 
 from floodsph.integrate.symplectic import SymplecticIntegrator
 from floodsph.integrate.timestep import variable_time_step
@@ -56,3 +57,33 @@ def test_variable_time_step_takes_the_stricter_criterion():
     # a huge acceleration makes the force criterion √(h/|a|) govern
     assert variable_time_step(h, c0, 1e6, 0.0, 0.2) == 0.2 * math.sqrt(h / 1e6)
     assert variable_time_step(h, c0, 0.0, 5.0, 0.2) == 0.2 * h / 25.0
+
+
+def test_time_step_stats_count_the_limit_that_set_each_step():
+    import math
+
+    from floodsph.integrate.timestep import TimeStepStats, time_step_limits
+
+    stats = TimeStepStats()
+    assert stats.record((1e-4, 2e-4, math.inf), 1.0) == 1e-4
+    assert stats.record((3e-4, 2e-4, math.inf), 1.0) == 2e-4
+    assert stats.record((3e-4, 2e-4, 1e-5), 1.0) == 1e-5
+    assert stats.record((3e-4, 2e-4, 1e-5), 1e-6) == 1e-6
+    report = stats.report()
+    assert report["steps_set_by"] == {"force": 1, "acoustic": 1, "viscous": 1, "cap": 1}
+    assert report["dt_mean_s"] == pytest.approx((1e-4 + 2e-4 + 1e-5 + 1e-6) / 4)
+    h, c0 = 0.01, 20.0
+    assert min(time_step_limits(h, c0, 5.0, 0.3, 0.2)) == variable_time_step(h, c0, 5.0, 0.3, 0.2)
+    assert time_step_limits(h, c0, 0.0, 0.0, 0.2) == (math.inf, 0.2 * h / c0, math.inf)
+
+
+def test_a_run_reports_which_limit_set_its_steps_and_its_mach_number(tmp_path):
+    from floodsph.runner import run_case
+
+    summary, _ = run_case("dambreak-dry", out=tmp_path / "r", dx=0.02, t_end=0.1, progress=False, log=lambda m: None)
+    ts = summary["time_step"]
+    assert sum(ts["steps_set_by"].values()) == summary["steps"]
+    assert ts["steps_set_by"]["cap"] >= 1 and ts["steps_set_by"]["acoustic"] > 0.9 * summary["steps"]
+    assert summary["dt_min_s"] <= ts["dt_mean_s"] <= summary["dt_max_s"]
+    assert ts["dt_mean_s"] * summary["steps"] == pytest.approx(0.1, rel=1e-9)
+    assert 0.0 < ts["mach_max"] == pytest.approx(ts["speed_max_ms"] / summary["c0_ms"])

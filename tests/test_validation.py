@@ -8,6 +8,7 @@ import contextlib
 import io
 import json
 import math
+import re
 from pathlib import Path
 
 import numba
@@ -149,9 +150,14 @@ def test_gauge_errors_are_rmse_as_a_percent_of_H_and_nan_for_a_short_or_holed_se
     assert math.isnan(gauge_errors(T, hole, T, ref, 0.3)["pct"])
 
 
-def _synthetic_gauge_run(root: Path, shift_H: float = 0.0) -> Path:
+LOBOVSKY_PRESSURE_CSV = "validation/lobovsky2014_dambreak_H300mm_wall_pressure_peak_event5.csv"
+
+
+def _synthetic_gauge_run(root: Path, shift_H: float = 0.0, pressures: bool = False) -> Path:
     """A fake run folder: config.toml of the lobovsky geometry and gauges/H1..H4.csv copied from the
-    first experimental column of each gauge (+ ``shift_H`` · H), sampled every 0.01 s."""
+    first experimental column of each gauge (+ ``shift_H`` · H), sampled every 0.01 s; with
+    ``pressures`` also gauges/P1..P4.csv from the wall-pressure sensors 1–4 (+ ``shift_H`` · ρgH),
+    NaN (no fluid near the sensor) before the wave arrives."""
     from floodsph.config.load import config_to_toml, load_case_config
 
     run = root / f"run_{shift_H:g}"
@@ -166,14 +172,24 @@ def _synthetic_gauge_run(root: Path, shift_H: float = 0.0) -> Path:
         eta = H * (np.interp(T, cols["t_sqrt_g_over_H"], cols[c]) + shift_H)
         rows = "\n".join(f"{a:.10g},{b:.10g}" for a, b in zip(t, eta))
         (run / "gauges" / f"{gauge}.csv").write_text(f"# fake gauge {gauge}\ntime_s,eta_m\n{rows}\n", encoding="utf-8")
+    if pressures:
+        pcols = load_reference_csv(LOBOVSKY_PRESSURE_CSV)[1]
+        for k in range(1, 5):
+            pn = np.interp(T, pcols["t_sqrt_g_over_H"], pcols[f"p_over_rhogH_sensor{k}"]) + shift_H
+            p = np.where(T < 2.3, np.nan, 1000.0 * g * H * pn)
+            rows = "\n".join(f"{a:.10g},{b:.10g}" for a, b in zip(t, p))
+            (run / "gauges" / f"P{k}.csv").write_text(f"# fake gauge P{k}\ntime_s,pressure_pa\n{rows}\n",
+                                                      encoding="utf-8")
     return run
 
 
 def test_score_gauges_passes_a_copy_of_the_experiment_and_fails_twenty_percent_high(tmp_path):
     problem = PROBLEMS["lobovsky"]
     metrics, panels, notes = score_gauges(_synthetic_gauge_run(tmp_path), problem)
+    assert any("no pressure in gauges/P1.csv" in n for n in notes)  # the fake run has no wall pressures
+    metrics = [m for m in metrics if "/ SPH gauge H" in m.reference]
     assert len(metrics) == 7  # H1: 1 repeat, H2..H4: 2 each
-    assert [p.filename for p in panels] == [f"lobovsky_H{i}.png" for i in range(1, 5)]
+    assert [p.filename for p in panels] == [f"lobovsky_{g}{i}.png" for g in "HP" for i in range(1, 5)]
     assert any("not a mean percentage error" in n for n in notes)
     for m in metrics:
         assert m.time is None and m.tolerance_mpe_pct == 10.0 and m.n_points > 100
@@ -182,11 +198,34 @@ def test_score_gauges_passes_a_copy_of_the_experiment_and_fails_twenty_percent_h
     assert first == {"H1 h", "H2 h", "H3 h", "H4 h"}  # the copied column: sampling error only
     assert all(m.passed for m in metrics if m.mpe_pct < 1.0)
     high, _, _ = score_gauges(_synthetic_gauge_run(tmp_path, 0.2), problem)
+    high = [m for m in high if "/ SPH gauge H" in m.reference]
     assert len(high) == 7 and not any(m.passed for m in high)
     for m in high:
         assert m.mpe_pct > 10.0
     copied = [m for m in high if m.reference.split(" / ")[0].endswith(("H1_2_ETSIN01", "H2_3_ETSIN02"))]
     assert all(m.mpe_pct == pytest.approx(20.0, abs=0.5) for m in copied)
+
+
+def test_wall_pressures_of_a_copy_of_the_experiment_are_close_after_the_impact_and_arrive_on_time(tmp_path):
+    """Report-only wall pressures: sensors 1–4 copied at the run's 0.01 s sampling score a few % of ρgH after
+    the impact (the spike itself is lost to the sampling), 20 % when 0.2 ρgH high; arrivals agree."""
+    problem = PROBLEMS["lobovsky"]
+    metrics, _, notes = score_gauges(_synthetic_gauge_run(tmp_path, pressures=True), problem)
+    pressure = [m for m in metrics if "/ SPH gauge P" in m.reference]
+    assert len(pressure) == 8 and all(m.passed is None and m.tolerance_mpe_pct is None for m in pressure)
+    after = [m for m in pressure if m.reference.endswith("after impact")]
+    assert len(after) == 4 and all(m.mpe_pct < 3.0 and m.n_points > 1000 for m in after)
+    assert all(m.mpe_pct == pytest.approx(100.0 * m.rmse_m / 0.3) for m in pressure)
+    for m in pressure:
+        sph, exp = re.search(r"T = ([\d.]+) \(SPH\), ([\d.]+) \(experiment\)", m.detail).groups()
+        # within two 0.01 s samples (0.057 in T each): the sampled copy of a noisy 20 kHz record may first
+        # cross 0.5 ρgH a sample later
+        assert abs(float(sph) - float(exp)) < 0.12
+    assert any("report only" in n for n in notes)
+    high, _, _ = score_gauges(_synthetic_gauge_run(tmp_path, 0.2, pressures=True), problem)
+    for m in high:
+        if m.reference.endswith("after impact"):
+            assert m.mpe_pct == pytest.approx(20.0, abs=3.0)
 
 
 # ----------------------------------------------------------------------------- scores that must not move
@@ -301,7 +340,8 @@ def test_scores_of_fixed_synthetic_runs_do_not_move(tmp_path):
     for name, run in runs.items():
         problem = PROBLEMS[name]
         metrics, panels, _ = problem.score(run, problem)
-        got = [tuple(m.to_json().values()) for m in metrics]
+        # the scores pinned before the reorganisation (lobovsky's report-only wall pressures came after)
+        got = [tuple(m.to_json().values()) for m in metrics if "/ SPH gauge P" not in m.reference]
         assert len(got) == len(PINNED_SCORES[name]) and panels, name
         for row, pinned in zip(got, PINNED_SCORES[name]):
             assert row[0] == pinned[0] and row[1] == pinned[1] and row[4:] == pinned[4:], (name, row)
@@ -560,14 +600,19 @@ def test_validate_lobovsky_scores_the_four_gauges_and_exits_0_only_if_all_pass(t
     data = json.loads((tmp_path / "v.json").read_text(encoding="utf-8"))
     (p,) = data["problems"]
     assert p["name"] == "lobovsky" and p["dx"] == pytest.approx(0.02) and len(p["metrics"]) >= 4
-    gauges = {m["reference"].split(" / SPH gauge ")[1] for m in p["metrics"]}
+    levels = [m for m in p["metrics"] if "/ SPH gauge H" in m["reference"]]
+    pressures = [m for m in p["metrics"] if "/ SPH gauge P" in m["reference"]]
+    assert len(levels) + len(pressures) == len(p["metrics"]) and len(pressures) == 8
+    gauges = {m["reference"].split(" / SPH gauge ")[1] for m in levels}
     assert gauges == {"H1 h", "H2 h", "H3 h", "H4 h"}
-    for m in p["metrics"]:
+    for m in levels:
         assert m["time"] is None and m["tolerance_mpe_pct"] == 10.0 and isinstance(m["passed"], bool)
         assert 0.0 <= m["mpe_pct"] < 25.0 and m["rmse_m"] == pytest.approx(0.003 * m["mpe_pct"])
-    assert (code == 0) == all(m["passed"] for m in p["metrics"])
-    for i in range(1, 5):
-        assert (out / "figures" / f"lobovsky_H{i}.png").is_file()
+    for m in pressures:  # report only, every sensor read (dry before the impact counts as 0)
+        assert m["passed"] is None and m["tolerance_mpe_pct"] is None and math.isfinite(m["mpe_pct"])
+    assert (code == 0) == all(m["passed"] for m in levels)
+    for name in ("H1", "H2", "H3", "H4", "P1", "P2", "P3", "P4"):
+        assert (out / "figures" / f"lobovsky_{name}.png").is_file()
     assert "## lobovsky" in (out / "report.md").read_text(encoding="utf-8")
 
 

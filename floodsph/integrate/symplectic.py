@@ -7,7 +7,8 @@ from numba import njit, prange
 
 from ..particles import KIND_BUFFER, KIND_FLUID, KIND_WALL
 from ..physics.viscosity import sps_width
-from .timestep import variable_time_step
+from ..profiling import NULL_TIMER
+from .timestep import TimeStepStats, time_step_limits
 
 
 @njit(parallel=True, fastmath=True, cache=True)
@@ -107,6 +108,8 @@ class SymplecticIntegrator:
         self.rates = rates
         self.wall_continuity = bool(wall_continuity)
         self.work: StepWork | None = None
+        self.timer = NULL_TIMER  #: a floodsph.profiling.PhaseTimer for ``run --profile``
+        self.dt_stats = TimeStepStats()  #: which limit set each step (summary.json "time_step")
 
     def _ensure_work(self, particles) -> StepWork:
         if self.work is None or self.work.capacity < particles.capacity:
@@ -118,16 +121,21 @@ class SymplecticIntegrator:
         c = self.constants
         w = self._ensure_work(particles)
         n = particles.n
+        timer = self.timer
         # rates at time n (eqs. 6–12) and the variable step (eq. 16)
         self.rates.evaluate(particles.pos, particles.vel, particles.rho, particles, cell_list, w)
-        acc_max, visc_max = self.rates.limits(w, particles)
-        dt = min(variable_time_step(c.h, c.c0, acc_max, visc_max, c.cfl, viscous_nu_max(c, w)), dt_cap)
+        with timer.phase("time_step"):
+            acc_max, visc_max = self.rates.limits(w, particles)
+            limits = time_step_limits(c.h, c.c0, acc_max, visc_max, c.cfl, viscous_nu_max(c, w))
+            dt = self.dt_stats.record(limits, dt_cap)  # eq. (16): min(limits…, dt_cap)
         # predictor, eq. (13)
-        predictor(particles.pos, particles.vel, particles.rho, w.acc, w.drho, particles.kind, n, dt,
-                  c.rho0, w.pos_h, w.vel_h, w.rho_h, self.wall_continuity)
+        with timer.phase("update"):
+            predictor(particles.pos, particles.vel, particles.rho, w.acc, w.drho, particles.kind, n, dt,
+                      c.rho0, w.pos_h, w.vel_h, w.rho_h, self.wall_continuity)
         # rates at n+½ on the same cell list
         self.rates.evaluate(w.pos_h, w.vel_h, w.rho_h, particles, cell_list, w)
         # corrector, eqs. (14)–(15)
-        corrector(particles.pos, particles.vel, particles.rho, w.acc, w.drho, w.rho_h, particles.kind,
-                  n, dt, c.rho0, self.wall_continuity)
+        with timer.phase("update"):
+            corrector(particles.pos, particles.vel, particles.rho, w.acc, w.drho, w.rho_h, particles.kind,
+                      n, dt, c.rho0, self.wall_continuity)
         return dt

@@ -18,13 +18,46 @@ def viscous_time_step(h: float, nu: float) -> float:
     return 0.125 * h * h / nu
 
 
+#: the limits of :func:`time_step_limits`, in its order, and the cap (an output time or t_end)
+LIMIT_NAMES = ("force", "acoustic", "viscous", "cap")
+
+
+def time_step_limits(h: float, c0: float, acc_max: float, visc_max: float, cfl: float,
+                     nu_max: float = 0.0) -> tuple[float, float, float]:
+    """(C·Δt_f, C·Δt_cv, Δt_ν) [s], the three limits of :func:`variable_time_step` (∞ where one does not apply)."""
+    dt_f = cfl * math.sqrt(h / acc_max) if acc_max > 0.0 else math.inf
+    dt_nu = viscous_time_step(h, nu_max) if nu_max > 0.0 else math.inf
+    return dt_f, cfl_time_step(h, c0, visc_max, cfl), dt_nu
+
+
 def variable_time_step(h: float, c0: float, acc_max: float, visc_max: float, cfl: float,
                        nu_max: float = 0.0) -> float:
     """Δt = min(C · min(Δt_f, Δt_cv), Δt_ν) [s]: Δt_f = √(h/max|a|), Δt_cv = h/(c0 + max|h v·r/(r²+η²)|),
     and with physical viscosity (``nu_max`` = ν0 + max ν_t > 0) Δt_ν = 0.125 h²/ν_max; with artificial
     viscosity (``nu_max`` = 0) Δt is the study's eq. (16) unchanged."""
-    dt_f = cfl * math.sqrt(h / acc_max) if acc_max > 0.0 else math.inf
-    dt = min(dt_f, cfl_time_step(h, c0, visc_max, cfl))
-    if nu_max > 0.0:
-        dt = min(dt, viscous_time_step(h, nu_max))
-    return dt
+    return min(time_step_limits(h, c0, acc_max, visc_max, cfl, nu_max))
+
+
+class TimeStepStats:
+    """Which limit set each step's Δt, and the Δt taken [s], over a run (summary.json ``time_step``)."""
+
+    def __init__(self):
+        self.counts = dict.fromkeys(LIMIT_NAMES, 0)
+        self.dt_sum_s = 0.0
+        self.steps = 0
+
+    def record(self, limits: tuple[float, float, float], dt_cap: float) -> float:
+        """The step min(limits…, dt_cap) [s], counted under the limit that set it."""
+        dt = min(limits)
+        name = LIMIT_NAMES[limits.index(dt)]
+        if dt_cap < dt:
+            dt, name = dt_cap, "cap"
+        self.counts[name] += 1
+        self.dt_sum_s += dt
+        self.steps += 1
+        return dt
+
+    def report(self) -> dict:
+        n = max(self.steps, 1)
+        return {"steps_set_by": dict(self.counts), "share_set_by": {k: v / n for k, v in self.counts.items()},
+                "dt_mean_s": self.dt_sum_s / n}

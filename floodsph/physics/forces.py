@@ -5,6 +5,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from ..profiling import NULL_TIMER
 from .constants import PhysicsConstants
 from .eos import update_pressure
 from .kernels import kernel_tuple
@@ -54,6 +55,7 @@ class RateEvaluator:
         self.kern = kernel_tuple(c.dim, c.h)
         self.pair_constants = pair_constants(c)
         self.gravity = tuple(float(g) for g in c.gravity)
+        self.timer = NULL_TIMER  #: a floodsph.profiling.PhaseTimer for ``run --profile``
 
     def work_arrays(self) -> list[np.ndarray]:
         """The particle-sized work arrays this evaluator holds (the symmetric loop's per-thread buffers)."""
@@ -63,23 +65,27 @@ class RateEvaluator:
         """Fill ``work.acc``, ``work.drho``, ``work.visc_max`` (and EOS arrays) at state (pos, vel, rho)."""
         c = self.constants
         n = particles.n
-        update_pressure(rho, work.press, work.sound, work.prr, n, c.rho0, c.B, c.c0, c.gamma)
+        timer = self.timer
+        with timer.phase("eos"):
+            update_pressure(rho, work.press, work.sound, work.prr, n, c.rho0, c.B, c.c0, c.gamma)
         state = RateState(pos, vel, rho, particles.mass, particles.kind, work.prr, work.sound, work.sps_tau)
         out = RateOutput(work.acc, work.drho, work.visc_max)
         cells = cell_list.as_tuple()
         if self.pair_constants.visc_mode == VISC_LAMINAR_SPS:  # the pre-pass: τ/ρ² of every fluid particle
             if work.sps_tau.shape[0] < n:
                 raise ValueError("physics.viscosity = 'laminar_sps' needs StepWork(..., sps=True)")
-            work.sps_nu_t_max = sps_stress(state, n, cells, self.pair_constants, c.dim, work.sps_tau)
-        if self.pair_loop == "gather":
-            particle_rates(state, n, cells, self.pair_constants, self.gravity, out)
-            return
-        threads = numba.get_num_threads()
-        shape = (threads, particles.capacity, c.dim + 3)
-        if self._partial.shape != shape:
-            self._partial = np.zeros(shape)
-        particle_rates_symmetric(state, n, cell_list.cell_of, cells, self.pair_constants, self.gravity, out,
-                                 self._partial)
+            with timer.phase("sps"):
+                work.sps_nu_t_max = sps_stress(state, n, cells, self.pair_constants, c.dim, work.sps_tau)
+        with timer.phase("pair_loop"):
+            if self.pair_loop == "gather":
+                particle_rates(state, n, cells, self.pair_constants, self.gravity, out)
+                return
+            threads = numba.get_num_threads()
+            shape = (threads, particles.capacity, c.dim + 3)
+            if self._partial.shape != shape:
+                self._partial = np.zeros(shape)
+            particle_rates_symmetric(state, n, cell_list.cell_of, cells, self.pair_constants, self.gravity, out,
+                                     self._partial)
 
     def limits(self, work, particles) -> tuple[float, float]:
         """(max |a|, max viscous term) over fluid particles."""

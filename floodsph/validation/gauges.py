@@ -45,6 +45,69 @@ def gauge_series(run_dir: Path, name: str) -> tuple[np.ndarray, np.ndarray, dict
     return t * math.sqrt(g / H), (eta - z0) / H, geo
 
 
+def pressure_series(run_dir: Path, name: str) -> tuple[np.ndarray, np.ndarray]:
+    """(T = t √(g/H), p/(ρ0 g H)) of point gauge ``name`` of a run (H, g as :func:`gauge_series`,
+    ρ0 = physics.rho0); empty arrays if the gauge CSV is missing or has no pressure. A sample with no
+    fluid within 2h (NaN in the CSV) is a dry sensor: p = 0, as the experiment's gauge pressure."""
+    run_dir = Path(run_dir)
+    cfg = read_config(run_dir)
+    lower, upper = first_fluid_box(cfg)
+    H = float(upper[-1]) - float(lower[-1])
+    g = gravity_magnitude(cfg)
+    cols = gauge_csv(run_dir, name)
+    if cols is None or "pressure_pa" not in cols:
+        return np.array([]), np.array([])
+    p = np.nan_to_num(cols["pressure_pa"], nan=0.0)
+    return cols["time_s"] * math.sqrt(g / H), p / (float(cfg.physics.rho0) * g * H)
+
+
+#: p/(ρ g H) that marks the wave's arrival at a pressure sensor (reported, not scored)
+IMPACT_LEVEL = 0.5
+
+
+def first_at_or_above(T: np.ndarray, values: np.ndarray, level: float) -> float:
+    """The first T [-] with ``values`` ≥ ``level`` (NaN if never)."""
+    hit = np.flatnonzero(np.asarray(values) >= level)
+    return float(np.asarray(T)[hit[0]]) if hit.size else float("nan")
+
+
+def score_pressures(run_dir: Path, prm: GaugeParams) -> tuple[list[Metric], list[Panel], list[str]]:
+    """Report-only wall pressures: each point gauge of ``prm.pressure_gauges`` against its
+    experimental column over each window of ``prm.pressure_windows``; ``mpe_pct`` = 100 · RMSE of
+    p/(ρ g H), ``rmse_m`` the RMSE as a pressure head [m]."""
+    if not prm.pressure_file:
+        return [], [], []
+    cols = reference_columns(prm.pressure_file)
+    T_ref = cols[prm.T_column]
+    cfg = read_config(Path(run_dir))
+    lower, upper = first_fluid_box(cfg)
+    H = float(upper[-1]) - float(lower[-1])
+    metrics, panels, notes = [], [], []
+    for gauge, column in prm.pressure_gauges:
+        T, pn = pressure_series(run_dir, gauge)
+        if T.size == 0:
+            notes.append(f"no pressure in gauges/{gauge}.csv of the run folder")
+        arrival = (f"first p ≥ {IMPACT_LEVEL:g} ρgH at T = {first_at_or_above(T, pn, IMPACT_LEVEL):.3g} (SPH), "
+                   f"{first_at_or_above(T_ref, cols[column], IMPACT_LEVEL):.3g} (experiment)")
+        for label, lo, hi in prm.pressure_windows:
+            e = gauge_errors(T, pn, T_ref, cols[column], H, (lo, hi))
+            metrics.append(Metric(
+                reference=f"{prm.pressure_label} {column.rsplit('_', 1)[-1]} / SPH gauge {gauge} p, {label}",
+                time=None, rmse_m=e["rmse_m"], mpe_pct=e["pct"], n_points=e["n"],
+                detail=(f"RMSE = {e['pct']:.3g} % of ρgH over {e['n']} samples, T ∈ [{lo:g}, {hi:g}]; "
+                        f"max |Δp|/ρgH = {e['max_abs_m'] / H:.3g} at T = {e['T_at_max']:.3g}; {arrival}")))
+        lines = [{"x": T_ref, "y": cols[column], "label": f"{prm.pressure_label} {column.rsplit('_', 1)[-1]}",
+                  "color": REPEAT_COLORS[0], "lw": 0.6},
+                 {"x": T, "y": pn, "label": f"SPH {gauge}", "color": SPH_COLOR, "lw": 1.5}]
+        panels.append(Panel(
+            filename=f"lobovsky_{gauge}.png", title=f"wall pressure {gauge}", xlabel="T = t √(g/H)",
+            ylabel="p / (ρ g H)", lines=lines, span=(prm.pressure_windows[0][1], prm.pressure_windows[-1][2]),
+            xlim=(0.0, prm.window[1] + 0.5), ylim=(-0.2, 3.5)))
+    notes.append("Wall pressures are report only: SPH's point gauges are sampled at the output times (the "
+                 "experiment at 20 kHz), so the impact peak is under-sampled; mpe_pct there is 100·RMSE of p/(ρgH).")
+    return metrics, panels, notes
+
+
 def score_gauges(run_dir: Path, problem: Problem, n: int = N_STATIONS):
     """Surface-gauge water levels vs every experimental series of the same gauge over T ∈ window;
     pass = 100 · RMSE / H ≤ the tolerance. Returns (metrics, panels, notes)."""
@@ -88,4 +151,5 @@ def score_gauges(run_dir: Path, problem: Problem, n: int = N_STATIONS):
             f"SPH interpolated at the experiment's samples with T ∈ [{window[0]:g}, {window[1]:g}]. "
             "mpe_pct here is 100·RMSE/H (the RMSE as a % of H), not a mean percentage error: the experiment's "
             f"h is 0 before the wave arrives. pass = RMSE ≤ {tol:g} % of H for every experimental series.")
-    return metrics, panels, notes
+    p_metrics, p_panels, p_notes = score_pressures(run_dir, prm)
+    return metrics + p_metrics, panels + p_panels, notes + p_notes

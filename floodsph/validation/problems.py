@@ -253,10 +253,17 @@ LOBOVSKY = Problem(
         gauges=("H1", "H2", "H3", "H4"),
         window=(0.0, 6.0),
         tolerance_pct=10.0,
+        pressure_file="validation/lobovsky2014_dambreak_H300mm_wall_pressure_peak_event5.csv",
+        pressure_label="Lobovsky 2014 peak event 5",
+        pressure_gauges=(("P1", "p_over_rhogH_sensor1"), ("P2", "p_over_rhogH_sensor2"),
+                         ("P3", "p_over_rhogH_sensor3"), ("P4", "p_over_rhogH_sensor4")),
+        pressure_windows=(("impact", 2.0, 3.5), ("after impact", 3.5, 6.0)),
     ),
     notes=(
         "Experiment: H = 0.3 m, gauges at x = 0.3, 0.865, 1.114, 1.3625 m (TNL-SPH's 2D set-up of the case); "
-        "every experimental repeat of a gauge is scored separately.",
+        "every experimental repeat of a gauge is scored separately. Wall pressures (report only): sensors 1–4 "
+        "at z = 0.003, 0.015, 0.03, 0.08 m on the downstream wall, SPH point gauges P1–P4 at x = 1.6043 m "
+        "(TNL-SPH's sensor line), one experimental event (peak event 5).",
     ),
 )
 

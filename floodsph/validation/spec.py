@@ -152,7 +152,11 @@ class HydrostaticParams:
 class GaugeParams:
     """Surface-gauge water levels: the experimental columns of ``reference_file`` (time column
     ``T_column``, T = t √(g/H)) for each of ``gauges``, scored over T ∈ ``window``; pass = RMSE ≤
-    ``tolerance_pct`` [%] of H."""
+    ``tolerance_pct`` [%] of H.
+
+    Wall pressures (report only): each (point gauge, column) of ``pressure_gauges`` against the
+    column p/(ρ g H) of ``pressure_file`` (same time column), over each (name, T_lo, T_hi) of
+    ``pressure_windows``."""
 
     reference_file: str
     reference_label: str
@@ -160,9 +164,13 @@ class GaugeParams:
     T_column: str = "t_sqrt_g_over_H"
     window: tuple[float, float] = (0.0, 6.0)
     tolerance_pct: float = 10.0
+    pressure_file: str | None = None
+    pressure_label: str = ""
+    pressure_gauges: tuple[tuple[str, str], ...] = ()
+    pressure_windows: tuple[tuple[str, float, float], ...] = ()
 
     def reference_files(self, times) -> list[str]:
-        return [self.reference_file]
+        return [self.reference_file] + ([self.pressure_file] if self.pressure_file else [])
 
 
 @dataclass(frozen=True)
