@@ -274,8 +274,9 @@ def _finish_unstable(sim: Simulation, run_dir: Path, exc: SimulationUnstable, ma
     """An unstable run: save the failing state as a diagnostic frame (outside the frame series),
     add the likely causes to the summary and to the exception's message."""
     c = sim.constants
+    dt = sim.integrator.dt_stats  # the steps the limits set: a step capped to land on an output time is no collapse
     causes = likely_causes(exc.instability, sim.particles, c.c0, c.dx, sim.case.config.time.cfl,
-                           sim.stats.dt_min_s, sim.stats.dt_max_s)
+                           dt.dt_min_limit_s if dt.steps else 0.0, dt.dt_max_limit_s)
     rel = _diagnostic_path(run_dir, exc.instability.step, manifest)
     try:
         sim.refresh_pressure()

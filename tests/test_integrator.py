@@ -72,6 +72,8 @@ def test_time_step_stats_count_the_limit_that_set_each_step():
     report = stats.report()
     assert report["steps_set_by"] == {"force": 1, "acoustic": 1, "viscous": 1, "cap": 1}
     assert report["dt_mean_s"] == pytest.approx((1e-4 + 2e-4 + 1e-5 + 1e-6) / 4)
+    # the capped step (landing on an output time) is no collapse of the step: the diagnosis sees 1e-5 s
+    assert report["dt_min_limit_s"] == 1e-5 and report["dt_max_limit_s"] == 2e-4
     h, c0 = 0.01, 20.0
     assert min(time_step_limits(h, c0, 5.0, 0.3, 0.2)) == variable_time_step(h, c0, 5.0, 0.3, 0.2)
     assert time_step_limits(h, c0, 0.0, 0.0, 0.2) == (math.inf, 0.2 * h / c0, math.inf)

@@ -45,6 +45,8 @@ class TimeStepStats:
         self.counts = dict.fromkeys(LIMIT_NAMES, 0)
         self.dt_sum_s = 0.0
         self.steps = 0
+        self.dt_min_limit_s = math.inf  #: the shortest step a limit set (the capped steps to land on an output time left out)
+        self.dt_max_limit_s = 0.0
 
     def record(self, limits: tuple[float, float, float], dt_cap: float) -> float:
         """The step min(limits…, dt_cap) [s], counted under the limit that set it."""
@@ -52,6 +54,9 @@ class TimeStepStats:
         name = LIMIT_NAMES[limits.index(dt)]
         if dt_cap < dt:
             dt, name = dt_cap, "cap"
+        else:
+            self.dt_min_limit_s = min(self.dt_min_limit_s, dt)
+            self.dt_max_limit_s = max(self.dt_max_limit_s, dt)
         self.counts[name] += 1
         self.dt_sum_s += dt
         self.steps += 1
@@ -60,4 +65,6 @@ class TimeStepStats:
     def report(self) -> dict:
         n = max(self.steps, 1)
         return {"steps_set_by": dict(self.counts), "share_set_by": {k: v / n for k, v in self.counts.items()},
-                "dt_mean_s": self.dt_sum_s / n}
+                "dt_mean_s": self.dt_sum_s / n,
+                "dt_min_limit_s": self.dt_min_limit_s if math.isfinite(self.dt_min_limit_s) else 0.0,
+                "dt_max_limit_s": self.dt_max_limit_s}

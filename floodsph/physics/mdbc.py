@@ -75,18 +75,30 @@ def segment_wall_ghosts(pos: np.ndarray, start, normal) -> tuple[np.ndarray, np.
     return pos + 2.0 * d[:, None] * n, np.tile(n, (len(pos), 1))
 
 
+@njit(cache=True)
+def wall_indices(kind, n, out) -> int:
+    """Write the indices of the wall particles among the first ``n`` into ``out``; returns their count.
+    (The mDBC pass runs over this list, so its threads share the walls evenly: in the cell order the
+    bed's walls come first, and a loop over all particles would give them to one thread.)"""
+    m = 0
+    for p in range(n):
+        if kind[p] == KIND_WALL:
+            out[m] = p
+            m += 1
+    return m
+
+
 @njit(parallel=True, fastmath=True, cache=True)
-def _mdbc_walls(pos, vel, rho, mass, kind, ident, n, cell_start, origin, inv_cell, nx, n1, kern,
+def _mdbc_walls(pos, vel, rho, mass, kind, ident, walls, n_walls, cell_start, origin, inv_cell, nx, n1, kern,
                 ghost, normal, rho0, slip, det_min, n_shepard_min, method_used):
     h = kern[0]
     inv_h = kern[1]
     alpha_d = kern[2]
     fac_grad = kern[3]
     do_vel = slip != SLIP_ZERO
-    for p in prange(n):
+    for j in prange(n_walls):
+        p = walls[j]
         method_used[p] = METHOD_NONE
-        if kind[p] != KIND_WALL:
-            continue
         i = ident[p]
         xg0 = ghost[i, 0]
         xg1 = ghost[i, 1]
@@ -147,6 +159,7 @@ class MdbcWalls:
         self.det_min = float(det_min)
         self.n_shepard_min = int(n_shepard_min)
         self.method_used = np.zeros(0, dtype=np.int8)
+        self._walls = np.zeros(0, dtype=np.int64)
 
     def apply(self, particles, cell_list) -> np.ndarray:
         """Set the wall particles' ρ and v in place; ``particles`` must be sorted by ``cell_list``.
@@ -154,8 +167,11 @@ class MdbcWalls:
         n = particles.n
         if self.method_used.size < particles.capacity:
             self.method_used = np.zeros(particles.capacity, dtype=np.int8)
+            self._walls = np.zeros(particles.capacity, dtype=np.int64)
         cell_start, origin, inv_cell, nx, n1, _ = cell_list.as_tuple()
+        self.method_used[:n] = METHOD_NONE
+        n_walls = wall_indices(particles.kind, n, self._walls)
         _mdbc_walls(particles.pos, particles.vel, particles.rho, particles.mass, particles.kind, particles.ident,
-                    n, cell_start, origin, inv_cell, nx, n1, self.kern, self.ghosts.node, self.ghosts.normal,
-                    self.rho0, self.slip, self.det_min, self.n_shepard_min, self.method_used)
+                    self._walls, n_walls, cell_start, origin, inv_cell, nx, n1, self.kern, self.ghosts.node,
+                    self.ghosts.normal, self.rho0, self.slip, self.det_min, self.n_shepard_min, self.method_used)
         return self.method_used[:n]
