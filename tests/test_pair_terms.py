@@ -9,6 +9,7 @@ from floodsph.physics.pair_terms import (
     artificial_viscosity,
     continuity_term,
     density_diffusion_psi,
+    density_diffusion_psi_pair,
     density_diffusion_term,
     gets_acceleration,
     gets_density_rate,
@@ -131,6 +132,20 @@ def test_density_diffusion_term_matches_the_delta_sph_sum_for_both_members(mode)
     scale = np.abs(ref_a).max()
     np.testing.assert_allclose(got_a, ref_a, rtol=1e-8, atol=1e-9 * scale)
     np.testing.assert_allclose(got_b, ref_b, rtol=1e-8, atol=1e-9 * scale)
+
+
+@pytest.mark.parametrize("mode", [DDT_MOLTENI, DDT_FOURTAKAS])
+def test_psi_of_both_pair_members_at_once_equals_two_separate_evaluations(mode):
+    """The symmetric loop's (ψ_ab, ψ_ba) from one series equals ψ(ρ_a, ρ_b, dz) and ψ(ρ_b, ρ_a, −dz) to round-off."""
+    rab, _, rho, _, _, _ = _pairs(seed=5)
+    hydro = RHO0 * G / B
+    for i in range(len(rab)):
+        dz = rab[i, 1] * 50.0  # also far beyond a support, where the series' even part is large
+        ab, ba = density_diffusion_psi_pair(mode, rho[i, 0], rho[i, 1], dz, RHO0, hydro, 1.0 / GAMMA)
+        assert ab == pytest.approx(density_diffusion_psi(mode, rho[i, 0], rho[i, 1], dz, RHO0, hydro, 1.0 / GAMMA),
+                                   rel=1e-12, abs=1e-12 * RHO0)
+        assert ba == pytest.approx(density_diffusion_psi(mode, rho[i, 1], rho[i, 0], -dz, RHO0, hydro, 1.0 / GAMMA),
+                                   rel=1e-12, abs=1e-12 * RHO0)
 
 
 def test_support_excludes_coincident_and_distant_pairs():

@@ -23,7 +23,7 @@ from typing import NamedTuple
 from numba import njit
 
 from ..particles import KIND_FLUID, KIND_WALL
-from .terms import DDT_MOLTENI, psi_fourtakas, psi_molteni
+from .terms import DDT_MOLTENI, psi_fourtakas, psi_fourtakas_pair, psi_molteni
 
 
 class PairConstants(NamedTuple):
@@ -140,6 +140,17 @@ def density_diffusion_psi(mode: int, rho_a: float, rho_b: float, dz_ab: float, r
     if mode == DDT_MOLTENI:
         return psi_molteni(rho_a, rho_b)
     return psi_fourtakas(rho_a, rho_b, dz_ab, rho0, hydro_coef, inv_gamma)
+
+
+@njit(inline="always", cache=True)
+def density_diffusion_psi_pair(mode: int, rho_a: float, rho_b: float, dz_ab: float, rho0: float, hydro_coef: float,
+                               inv_gamma: float) -> tuple[float, float]:
+    """(ψ_ab, ψ_ba) of :func:`density_diffusion_psi` for both members of a pair at once (the symmetric loop):
+    Molteni ψ_ba = −ψ_ab; Fourtakas from one series (terms.psi_fourtakas_pair)."""
+    if mode == DDT_MOLTENI:
+        psi_ab = psi_molteni(rho_a, rho_b)
+        return psi_ab, -psi_ab
+    return psi_fourtakas_pair(rho_a, rho_b, dz_ab, rho0, hydro_coef, inv_gamma)
 
 
 @njit(inline="always", cache=True)

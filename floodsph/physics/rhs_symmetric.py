@@ -17,7 +17,7 @@ from .kernels import wendland_f
 from .pair_terms import (
     artificial_viscosity,
     continuity_term,
-    density_diffusion_psi,
+    density_diffusion_psi_pair,
     density_diffusion_term,
     gets_acceleration,
     gets_density_rate,
@@ -104,10 +104,8 @@ def _pair(a, b, pos, vel, rho, mass, kind, prr, sound, tau, consts, dim, part):
                 part[b, 2] -= ma * f2
     if consts.ddt_mode != DDT_NONE and pair_diffuses(ka, kb):
         dz = d2 if dim == 3 else d1
-        psi_ab = density_diffusion_psi(consts.ddt_mode, rho_a, rho_b, dz, consts.rho0, consts.hydro_coef,
-                                       consts.inv_gamma)
-        psi_ba = density_diffusion_psi(consts.ddt_mode, rho_b, rho_a, -dz, consts.rho0, consts.hydro_coef,
-                                       consts.inv_gamma)
+        psi_ab, psi_ba = density_diffusion_psi_pair(consts.ddt_mode, rho_a, rho_b, dz, consts.rho0,
+                                                    consts.hydro_coef, consts.inv_gamma)
         part[a, dim + 1] += density_diffusion_term(psi_ab, fab, r2, inv_r2e, mb, rho_b)
         part[b, dim + 1] += density_diffusion_term(psi_ba, fab, r2, inv_r2e, ma, rho_a)
 

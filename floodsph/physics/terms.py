@@ -28,10 +28,24 @@ def psi_fourtakas(rho_a: float, rho_b: float, dz_ab: float, rho0: float, hydro_c
     accurate to the first neglected term, |k(k−1)(k−2)(k−3)/24| x⁴ ≈ 0.027 x⁴ for γ = 7: with
     |x| = γ g |dz|/c0² ≤ 2γ h g/c0² (≈ 0.009 at h = 0.014 m, c0 = 15 m/s) that is below 2·10⁻¹⁰ ρ0.
     """
+    return rho_b - rho_a - rho0 * hydrostatic_series(hydro_coef * dz_ab, inv_gamma)
+
+
+@njit(inline="always", cache=True)
+def hydrostatic_series(x: float, k: float) -> float:
+    """S(x) = (1 + x)^k − 1 to third order, k x + k(k−1)/2 x² + k(k−1)(k−2)/6 x³ (Fourtakas' ρ^H_ab/ρ0)."""
+    return x * (k + x * (0.5 * k * (k - 1.0) + x * (k * (k - 1.0) * (k - 2.0) / 6.0)))
+
+
+@njit(inline="always", cache=True)
+def psi_fourtakas_pair(rho_a: float, rho_b: float, dz_ab: float, rho0: float, hydro_coef: float,
+                       inv_gamma: float) -> tuple[float, float]:
+    """(ψ_ab, ψ_ba) of :func:`psi_fourtakas` from one series: ψ_ba = ρ_a − ρ_b − ρ0 S(−x) = −ψ_ab − ρ0 (S(x) +
+    S(−x)), and S(x) + S(−x) = k(k−1) x², the odd terms cancelling (exact for the third-order series)."""
     x = hydro_coef * dz_ab
     k = inv_gamma
-    series = x * (k + x * (0.5 * k * (k - 1.0) + x * (k * (k - 1.0) * (k - 2.0) / 6.0)))
-    return rho_b - rho_a - rho0 * series
+    psi_ab = rho_b - rho_a - rho0 * hydrostatic_series(x, k)
+    return psi_ab, -psi_ab - rho0 * (k * (k - 1.0)) * (x * x)
 
 
 DENSITY_DIFFUSION_MODE = {"none": DDT_NONE, "molteni": DDT_MOLTENI, "fourtakas": DDT_FOURTAKAS}
