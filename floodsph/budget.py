@@ -30,7 +30,7 @@ def memory_per_particle(sim) -> float:
     arrays = sim.particles.arrays() + sim.scratch.arrays()
     w = sim.integrator.work
     if w is not None:
-        arrays += [w.pos_h, w.vel_h, w.rho_h, w.acc, w.drho, w.visc_max, w.press, w.sound, w.prr, w.sps_tau]
+        arrays += w.arrays()
     arrays += sim.cell_list.work_arrays() + sim.rates.work_arrays() + sim.health.work_arrays()
     return sum(a.nbytes for a in arrays) / sim.particles.capacity
 

@@ -10,7 +10,7 @@ PHASES = (
     ("sort", "cell list: bin and reorder the particles"),
     ("mdbc", "mDBC walls: ghost-node interpolation (walls.condition = \"mdbc\")"),
     ("open_boundaries_assign", "open boundaries: buffer velocity/density, extrapolation, lining walls"),
-    ("eos", "Tait EOS: pressure and sound speed of every particle"),
+    ("eos", "Tait EOS: pressure, sound speed and volume m/ρ of every particle"),
     ("sps", "SPS pre-pass: strain rate and stress (physics.viscosity = \"laminar_sps\")"),
     ("pair_loop", "pair loop: continuity, momentum, viscosity, density diffusion"),
     ("time_step", "time-step limits (max |a|, max viscous term)"),

@@ -81,12 +81,18 @@ class StepWork:
         self.press = np.zeros(capacity)
         self.sound = np.zeros(capacity)
         self.prr = np.zeros(capacity)
+        self.vol = np.zeros(capacity)
         self.sps_tau = np.zeros((capacity if sps else 0, sps_width(dim)))
         self.sps_nu_t_max = 0.0
 
     @property
     def capacity(self) -> int:
         return self.drho.size
+
+    def arrays(self) -> list[np.ndarray]:
+        """Every particle-sized array of the step (for memory accounting, budget.py)."""
+        return [self.pos_h, self.vel_h, self.rho_h, self.acc, self.drho, self.visc_max, self.press, self.sound,
+                self.prr, self.vol, self.sps_tau]
 
 
 def viscous_nu_max(constants, work: StepWork) -> float:

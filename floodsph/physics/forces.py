@@ -10,7 +10,7 @@ from .constants import PhysicsConstants
 from .eos import update_pressure
 from .kernels import kernel_tuple
 from .pair_terms import PairConstants
-from .rhs import RateOutput, RateState, particle_rates, time_step_limits
+from .rhs import RateOutput, RateState, particle_rates, particle_volumes, time_step_limits
 from .rhs_symmetric import particle_rates_symmetric
 from .terms import DENSITY_DIFFUSION_MODE
 from .viscosity import VISC_ARTIFICIAL, VISC_LAMINAR_SPS, VISCOSITY_MODE, sps_stress
@@ -68,7 +68,8 @@ class RateEvaluator:
         timer = self.timer
         with timer.phase("eos"):
             update_pressure(rho, work.press, work.sound, work.prr, n, c.rho0, c.B, c.c0, c.gamma)
-        state = RateState(pos, vel, rho, particles.mass, particles.kind, work.prr, work.sound, work.sps_tau)
+            particle_volumes(particles.mass, rho, n, work.vol)
+        state = RateState(pos, vel, rho, particles.mass, particles.kind, work.prr, work.sound, work.sps_tau, work.vol)
         out = RateOutput(work.acc, work.drho, work.visc_max)
         cells = cell_list.as_tuple()
         if self.pair_constants.visc_mode == VISC_LAMINAR_SPS:  # the pre-pass: τ/ρ² of every fluid particle

@@ -154,11 +154,11 @@ def density_diffusion_psi_pair(mode: int, rho_a: float, rho_b: float, dz_ab: flo
 
 
 @njit(inline="always", cache=True)
-def density_diffusion_term(psi_ab: float, fab: float, r2: float, inv_r2e: float, m_b: float, rho_b: float) -> float:
-    """ψ_ab (r_ba·∇_a W_ab)/(r² + η²) m_b/ρ_b with r_ba·∇_a W_ab = −F r²: one term of the δ-SPH
-    sum D_a/(δ 2h c0) (METHOD.md, density diffusion). Particle b receives
-    ``density_diffusion_term(ψ_ba, fab, r2, inv_r2e, m_a, ρ_a)``."""
-    return psi_ab * (-fab * r2 * inv_r2e) * (m_b / rho_b)
+def density_diffusion_term(psi_ab: float, fab: float, r2: float, inv_r2e: float, vol_b: float) -> float:
+    """ψ_ab (r_ba·∇_a W_ab)/(r² + η²) V_b with r_ba·∇_a W_ab = −F r² and V_b = m_b/ρ_b: one term of the
+    δ-SPH sum D_a/(δ 2h c0) (METHOD.md, density diffusion). Particle b receives
+    ``density_diffusion_term(ψ_ba, fab, r2, inv_r2e, V_a)``."""
+    return psi_ab * (-fab * r2 * inv_r2e) * vol_b
 
 
 # --- physical viscosity (physics.viscosity = "laminar" | "laminar_sps"; METHOD.md, "Viscosity") ----

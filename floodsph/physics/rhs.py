@@ -54,6 +54,14 @@ class RateState(NamedTuple):
     prr: np.ndarray  #: P/ρ² [m⁵/(kg s²)]
     sound: np.ndarray  #: local sound speed c [m/s]
     tau: np.ndarray  #: (capacity, 3 | 6) SPS τ/ρ² (viscosity.py); read with "laminar_sps" only, else empty
+    vol: np.ndarray  #: particle volume V = m/ρ [m^dim, per m in 2D] (:func:`particle_volumes`)
+
+
+@njit(parallel=True, fastmath=True, cache=True)
+def particle_volumes(mass, rho, n, vol):
+    """V_a = m_a/ρ_a of every live particle, once per rate evaluation (the pair terms read V_b, not m_b/ρ_b)."""
+    for a in prange(n):
+        vol[a] = mass[a] / rho[a]
 
 
 class RateOutput(NamedTuple):
@@ -101,10 +109,10 @@ def particle_rates(state, n, cells, consts, gravity, out):
     Who receives what (walls only dρ/dt, buffers nothing) is decided by pair_terms.py.
     ``out.visc_max[a]`` = max_b |μ_ab| for fluid particles (the viscous/CFL time-step term).
     """
-    pos, vel, rho, mass, kind, prr, sound, tau = state
+    pos, vel, rho, mass, kind, prr, sound, tau, vol = state
     cell_start, origin, inv_cell, nx, n1, n2 = cells
     acc, drho, visc_max = out
-    _particle_rates(pos, vel, rho, mass, kind, prr, sound, tau, n, cell_start, origin, inv_cell, nx, n1, n2,
+    _particle_rates(pos, vel, rho, mass, kind, prr, sound, tau, vol, n, cell_start, origin, inv_cell, nx, n1, n2,
                     consts, gravity, acc, drho, visc_max)
 
 
@@ -115,7 +123,7 @@ def particle_rates(state, n, cells, consts, gravity, out):
 # order; test_rates caught it here as dρ/dt = 0), and a tuple nested in a tuple cannot enter a
 # prange body at all (numba/numba#9098).
 @njit(parallel=True, fastmath=True, cache=True)
-def _particle_rates(pos, vel, rho, mass, kind, prr, sound, tau, n, cell_start, origin, inv_cell, nx, n1, n2,
+def _particle_rates(pos, vel, rho, mass, kind, prr, sound, tau, vol, n, cell_start, origin, inv_cell, nx, n1, n2,
                     consts, gravity, acc, drho, visc_max):
     h, inv_h, fac_grad, support2, alpha, eta2, ddt_mode, ddt_coef, rho0, hydro_coef, inv_gamma, wall_visc = (
         consts.h, consts.inv_h, consts.fac_grad, consts.support2, consts.alpha, consts.eta2, consts.ddt_mode,
@@ -181,7 +189,7 @@ def _particle_rates(pos, vel, rho, mass, kind, prr, sound, tau, n, cell_start, o
                             # loop-invariant branch: LLVM unswitches it, the "none" loop has no δ-SPH
                             psi_ab = density_diffusion_psi(ddt_mode, rho_a, rho_b, d2 if dim == 3 else d1,
                                                            rho0, hydro_coef, inv_gamma)
-                            ddt_a += density_diffusion_term(psi_ab, fab, r2, inv_r2e, mb, rho_b)
+                            ddt_a += density_diffusion_term(psi_ab, fab, r2, inv_r2e, vol[b])
         if gets_acceleration(ka):
             acc[a, 0] = ax0 + gravity[0]
             acc[a, 1] = ax1 + gravity[1]

@@ -37,7 +37,7 @@ from .viscosity import VISC_ARTIFICIAL, VISC_LAMINAR_SPS, pair_sps_stress
 
 
 @njit(inline="always", cache=True)
-def _pair(a, b, pos, vel, rho, mass, kind, prr, sound, tau, consts, dim, part):
+def _pair(a, b, pos, vel, rho, mass, kind, prr, sound, tau, vol, consts, dim, part):
     """Accumulate the interaction of pair (a, b) into both particles' rows of ``part``
     ([acc…, dρ/dt, δ-SPH sum, visc max]); the arrays are those of a RateState, ``consts`` PairConstants."""
     ka = kind[a]
@@ -106,8 +106,8 @@ def _pair(a, b, pos, vel, rho, mass, kind, prr, sound, tau, consts, dim, part):
         dz = d2 if dim == 3 else d1
         psi_ab, psi_ba = density_diffusion_psi_pair(consts.ddt_mode, rho_a, rho_b, dz, consts.rho0,
                                                     consts.hydro_coef, consts.inv_gamma)
-        part[a, dim + 1] += density_diffusion_term(psi_ab, fab, r2, inv_r2e, mb, rho_b)
-        part[b, dim + 1] += density_diffusion_term(psi_ba, fab, r2, inv_r2e, ma, rho_a)
+        part[a, dim + 1] += density_diffusion_term(psi_ab, fab, r2, inv_r2e, vol[b])
+        part[b, dim + 1] += density_diffusion_term(psi_ba, fab, r2, inv_r2e, vol[a])
 
 
 @njit(cache=True)
@@ -119,16 +119,16 @@ def particle_rates_symmetric(state, n, cell_of, cells, consts, gravity, out, par
     ``partial`` is a work array (n_threads, capacity, dim + 3) holding per-thread
     [acc…, dρ/dt, δ-SPH sum, visc max].
     """
-    pos, vel, rho, mass, kind, prr, sound, tau = state
+    pos, vel, rho, mass, kind, prr, sound, tau, vol = state
     cell_start, _, _, nx, n1, n2 = cells
     acc, drho, visc_max = out
-    _particle_rates_symmetric(pos, vel, rho, mass, kind, prr, sound, tau, n, cell_of, cell_start, nx, n1, n2,
+    _particle_rates_symmetric(pos, vel, rho, mass, kind, prr, sound, tau, vol, n, cell_of, cell_start, nx, n1, n2,
                               consts, gravity, acc, drho, visc_max, partial)
 
 
 # arrays one by one, not in tuples: see the note above rhs._particle_rates (Numba parfors and tuples)
 @njit(parallel=True, fastmath=True, cache=True)
-def _particle_rates_symmetric(pos, vel, rho, mass, kind, prr, sound, tau, n, cell_of, cell_start, nx, n1, n2,
+def _particle_rates_symmetric(pos, vel, rho, mass, kind, prr, sound, tau, vol, n, cell_of, cell_start, nx, n1, n2,
                               consts, gravity, acc, drho, visc_max, partial):
     ddt_coef = consts.ddt_coef
     dim = len(gravity)
@@ -152,13 +152,13 @@ def _particle_rates_symmetric(pos, vel, rho, mass, kind, prr, sound, tau, n, cel
             # the rest of a's own row of cells
             last = row_particles(cell_start, i1, i2, nx, n1, lo0, hi0)[1]
             for b in range(a + 1, last):
-                _pair(a, b, pos, vel, rho, mass, kind, prr, sound, tau, consts, dim, part)
+                _pair(a, b, pos, vel, rho, mass, kind, prr, sound, tau, vol, consts, dim, part)
             # forward rows: (i1 + 1, i2), and in 3D every (j1, i2 + 1)
             for j2 in range(i2, hi2):
                 for j1 in range(i1 + 1 if j2 == i2 else lo1, hi1):
                     first, last = row_particles(cell_start, j1, j2, nx, n1, lo0, hi0)
                     for b in range(first, last):
-                        _pair(a, b, pos, vel, rho, mass, kind, prr, sound, tau, consts, dim, part)
+                        _pair(a, b, pos, vel, rho, mass, kind, prr, sound, tau, vol, consts, dim, part)
     for a in prange(n):
         ka = kind[a]
         d = 0.0
