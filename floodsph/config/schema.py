@@ -101,14 +101,16 @@ class Physics(_Model):
     )
     coef_h: float = Field(1.0, gt=0, description="Smoothing-length factor: h = coef_h·√dim·dx (default 1, > 0).")
     density_diffusion: Literal[DENSITY_DIFFUSION_MODES] = Field(  # type: ignore[valid-type]
-        "none", description='Density-diffusion term: "none", "molteni" or "fourtakas" (default "none").'
+        "fourtakas", description='Density-diffusion term: "none" (the study\'s configuration), "molteni" or '
+        '"fourtakas" (default: Fourtakas et al. 2019, which mDBC walls need; docs/validation/walls.md).'
     )
     delta: float = Field(0.1, ge=0, description="Density-diffusion coefficient δ (default 0.1, >= 0).")
     wall_viscosity: float = Field(
-        1.0, ge=0, description="Factor on the viscous term of fluid–wall pairs (artificial, laminar and SPS), as "
-        "DualSPHysics' ViscoBoundFactor (default 1: walls feel the viscosity of fluid–fluid pairs, the study's "
-        "configuration, and with a physical viscosity no-slip against the wall particles' velocity; 0: none, "
-        "free slip; >= 0).",
+        0.0, ge=0, description="Factor on the viscous term of fluid–wall pairs (artificial, laminar and SPS), as "
+        "DualSPHysics' ViscoBoundFactor (default 0: none, the fluid slides along the walls without viscous drag — "
+        "the artificial viscosity's ν ≈ α h c0/8 is hundreds of times water's and would hold the flow back, "
+        "docs/validation/walls.md; 1: walls feel the viscosity of fluid–fluid pairs, the study's configuration, "
+        "and with a physical viscosity no-slip against the wall particles' velocity; >= 0).",
     )
     viscosity: Literal[VISCOSITY_MODES] = Field(  # type: ignore[valid-type]
         "artificial", description='Viscous term: "artificial" (Monaghan, with alpha; the study\'s configuration), '
@@ -318,10 +320,10 @@ class Walls(_Model):
     """[walls]: the boundary condition of every [[wall]] particle (METHOD.md, "Solid walls")."""
 
     condition: Literal[WALL_CONDITIONS] = Field(  # type: ignore[valid-type]
-        "dbc", description='"dbc": dynamic boundary condition, wall density by the continuity equation, floored '
-        'at ρ0 (default; the study\'s configuration); "mdbc": modified DBC (English et al. 2022), each wall '
-        "particle's density from the first-order corrected interpolation at its ghost node mirrored into the "
-        "fluid (2D only).",
+        "mdbc", description='"mdbc": modified DBC (English et al. 2022; default), each wall particle\'s density '
+        "from the first-order corrected interpolation at its ghost node mirrored into the fluid (2D only), no gap "
+        'between fluid and wall; "dbc": dynamic boundary condition, wall density by the continuity equation, '
+        "floored at ρ0 (the study's configuration).",
     )
     slip: Literal[WALL_SLIP_MODES] = Field(  # type: ignore[valid-type]
         "zero", description='Velocity of the wall particles under mdbc: "zero" (v = 0 as DBC; default, as '
