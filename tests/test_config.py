@@ -78,7 +78,10 @@ def test_missing_optional_fields_take_their_documented_defaults(base):
     cfg = load_case_config(base)
     ph = cfg.physics
     assert (ph.rho0, ph.gamma, ph.coef_sound, ph.alpha, ph.coef_h, ph.density_diffusion, ph.delta) == (
-        1000.0, 7.0, 20.0, 0.01, 1.0, "none", 0.1)
+        1000.0, 7.0, 20.0, 0.01, 1.0, "fourtakas", 0.1)
+    assert ph.wall_viscosity == 0.0 and ph.viscosity == "artificial"
+    assert (cfg.walls.condition, cfg.walls.slip) == ("mdbc", "zero") and cfg.particles.fill == "exact"
+    assert cfg.domain.on_exit == "stop"
     assert ph.c0 is None and cfg.time.cfl == 0.2 and cfg.fluid[0].velocity == [0.0, 0.0]
     assert cfg.fluid[0].hydrostatic and cfg.wall[0].open_top and cfg.wall_layers(0) == math.ceil(2 * math.sqrt(2))
     assert cfg.output.vtk and cfg.output.hdf5 and cfg.output.surface_threshold == 0.5 and cfg.gauge == []

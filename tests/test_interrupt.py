@@ -18,6 +18,7 @@ import pytest
 
 from floodsph.cli import EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_UNSTABLE
 from floodsph.output.reader import frame_times, read_frame
+from floodsph.particles import KIND_FLUID
 from floodsph.runner import RunInterrupted, resume_run, run_case
 from floodsph.simulation import Simulation
 
@@ -162,8 +163,10 @@ def test_a_real_full_file_system_ends_in_one_line_and_leaves_no_half_written_fra
 
 
 def test_an_unstable_run_keeps_a_diagnostic_frame_outside_the_series_and_names_a_cause(tmp_path, monkeypatch):
-    def poison(sim):  # a non-finite velocity: the next health check must catch it
-        sim.particles.vel[0, 0] = math.nan
+    def poison(sim):  # a non-finite velocity of a fluid particle: the next health check must catch it
+        p = sim.particles
+        fluid = int(np.flatnonzero(p.kind[:p.n] == KIND_FLUID)[0])  # (mDBC resets wall velocities every step)
+        p.vel[fluid, 0] = math.nan
 
     _stop_after_frame(monkeypatch, 1, poison)
     run = tmp_path / "r"

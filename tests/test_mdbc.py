@@ -70,8 +70,12 @@ def test_mdbc_wall_density_under_still_hydrostatic_water_is_the_hydrostatic_dens
     assert np.all(p.vel[:p.n][p.kind[:p.n] == KIND_WALL] == 0.0)
 
 
+#: the settings the measurements below were made with (the defaults before issue 12 chose new ones)
+STUDY_WALLS = ['walls.condition="dbc"', "physics.wall_viscosity=1.0"]
+
+
 def _tank(dx, t_end, overrides):
-    cfg = load_case_config("hydrostatic", dx=dx, overrides=DDT + overrides)
+    cfg = load_case_config("hydrostatic", dx=dx, overrides=DDT + STUDY_WALLS + overrides)
     sim = Simulation(build_case(cfg))
     while sim.time < t_end - 1e-12:
         sim.time += sim.step(t_end - sim.time)
@@ -114,14 +118,18 @@ def test_resumed_mdbc_run_equals_the_unbroken_run(tmp_path):
         np.testing.assert_allclose(b[key], a[key], rtol=0, atol=1e-9, err_msg=key)
 
 
-def test_default_walls_are_dbc_and_slip_needs_mdbc():
+def test_default_walls_are_mdbc_in_2d_and_slip_needs_mdbc():
     cfg = load_case_config("hydrostatic", dx=0.02)
-    assert (cfg.walls.condition, cfg.walls.slip) == ("dbc", "zero")
-    assert build_case(cfg).wall_ghosts is None
-    assert Simulation(build_case(cfg)).integrator.wall_continuity
+    assert (cfg.walls.condition, cfg.walls.slip) == ("mdbc", "zero")
+    assert build_case(cfg).wall_ghosts is not None
+    assert not Simulation(build_case(cfg)).integrator.wall_continuity
+    dbc = load_case_config("hydrostatic", dx=0.02, overrides=['walls.condition="dbc"'])
+    assert build_case(dbc).wall_ghosts is None and Simulation(build_case(dbc)).integrator.wall_continuity
     with pytest.raises(CaseConfigError, match="walls.slip"):
-        load_case_config("hydrostatic", dx=0.02, overrides=['walls.slip="no_slip"'])
+        load_case_config("hydrostatic", dx=0.02, overrides=['walls.condition="dbc"', 'walls.slip="no_slip"'])
     with pytest.raises(CaseConfigError, match="walls.condition"):
         load_case_config("hydrostatic", dx=0.02, overrides=['walls.condition="mbdc"'])
-    warned = build_case(load_case_config("hydrostatic", dx=0.02, overrides=MDBC)).warnings
+    warned = build_case(load_case_config("hydrostatic", dx=0.02,
+                                         overrides=MDBC + ['physics.density_diffusion="none"'])).warnings
     assert any("density_diffusion" in w for w in warned)
+    assert not build_case(cfg).warnings  # the defaults (mDBC with Fourtakas δ-SPH) are consistent

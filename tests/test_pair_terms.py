@@ -180,8 +180,8 @@ def test_wall_viscosity_reaches_the_pair_loops_from_the_case_file():
     from floodsph.config.load import load_case_config
     from floodsph.physics.forces import pair_constants
 
-    case = build_case(load_case_config("hydrostatic", dx=0.02, overrides=["physics.wall_viscosity=0.0"]))
-    assert case.constants.wall_viscosity == 0.0 and pair_constants(case.constants).wall_visc == 0.0
-    assert build_case(load_case_config("hydrostatic", dx=0.02)).constants.wall_viscosity == 1.0  # the study's
+    case = build_case(load_case_config("hydrostatic", dx=0.02, overrides=["physics.wall_viscosity=1.0"]))
+    assert case.constants.wall_viscosity == 1.0 and pair_constants(case.constants).wall_visc == 1.0  # the study's
+    assert build_case(load_case_config("hydrostatic", dx=0.02)).constants.wall_viscosity == 0.0  # the default
     with pytest.raises(CaseConfigError, match="physics.wall_viscosity"):
         load_case_config("hydrostatic", overrides=["physics.wall_viscosity=-1.0"])

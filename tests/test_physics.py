@@ -46,10 +46,15 @@ def test_hydrostatic_pressure_matches_rho_g_h_and_no_particle_enters_a_wall():
     assert np.abs(p.vel[: p.n][f]).max() < 0.01 * math.sqrt(9.81 * depth)
 
 
-def test_dry_dam_break_surge_front_follows_martin_moyce_and_koshizuka_oka():
+#: the wall treatment of the study (DBC walls with the fluid's artificial viscosity on them)
+STUDY_WALLS = ['walls.condition="dbc"', "physics.wall_viscosity=1.0", 'physics.density_diffusion="none"']
+
+
+def _dry_front(overrides):
+    """(T = t √(2g/L), Z = front/L) of the dry dam break at dx = L/20, L = 0.146 m."""
     L = 0.146
     dx = L / 20
-    t_scale = math.sqrt(L / (2 * 9.81))  # T = t √(2g/L)
+    t_scale = math.sqrt(L / (2 * 9.81))
     fronts = []
 
     def record(index, time, particles):
@@ -57,8 +62,14 @@ def test_dry_dam_break_surge_front_follows_martin_moyce_and_koshizuka_oka():
         f = p.kind[: p.n] == KIND_FLUID
         fronts.append((time / t_scale, (p.pos[: p.n, 0][f].max() + 0.5 * dx) / L))
 
-    _run("dambreak-dry", dx, 2.6 * t_scale, overrides=["time.output_interval=0.005"], on_frame=[record])
-    T_sph, Z_sph = np.array(fronts).T
+    _run("dambreak-dry", dx, 2.6 * t_scale, overrides=["time.output_interval=0.005"] + list(overrides),
+         on_frame=[record])
+    return np.array(fronts).T
+
+
+def test_dry_dam_break_surge_front_follows_martin_moyce_and_koshizuka_oka():
+    """With the study's walls; the default walls (no wall drag) run further ahead: the next test."""
+    T_sph, Z_sph = _dry_front(STUDY_WALLS)
     _, ko = load_reference_csv("validation/koshizuka_oka1996_surge_front_pysph")
     _, mm = load_reference_csv("validation/martin_moyce1952_surge_front_pysph")
     refs = [(ko["T_t_sqrt_2g_over_L"], ko["Z_z_over_L"])]
@@ -68,6 +79,16 @@ def test_dry_dam_break_surge_front_follows_martin_moyce_and_koshizuka_oka():
         use = (T_ref >= 0.8) & (T_ref <= 2.5)  # past the gate-opening phase, before the far wall (Z = 4)
         Z_num = np.interp(T_ref[use], T_sph, Z_sph)
         assert np.all(np.abs(Z_num - Z_ref[use]) <= 0.10 * Z_ref[use]), (T_ref[use], Z_num, Z_ref[use])
+
+
+def test_dry_dam_break_front_without_wall_drag_runs_ahead_of_the_front_with_it():
+    """The measured cause of the default's faster dry front (docs/validation/walls.md): the viscous drag
+    of the walls holds the front back; without it (the defaults) the front is ahead at every time."""
+    T_drag, Z_drag = _dry_front(STUDY_WALLS)
+    T_free, Z_free = _dry_front([])
+    T = np.linspace(0.8, 2.5, 18)  # past the gate-opening phase, before the far wall
+    ahead = np.interp(T, T_free, Z_free) - np.interp(T, T_drag, Z_drag)
+    assert np.all(ahead > 0.0), ahead
 
 
 def test_stoker_wet_bed_dam_break_profile_within_ten_percent_of_h_l():

@@ -225,7 +225,11 @@ def _stokes_case(n_diff, wall_viscosity=1.0, dx=0.01, nu=1e-2, length=2.0, speed
                         "wall_viscosity": wall_viscosity},
             "time": {"t_end": t_end, "output_interval": t_end},
             "fluid": [{"shape": "box", "min": [0.0, 0.0], "max": [length, depth], "hydrostatic": False}],
-            "wall": [{"shape": "segment", "start": [-0.1, 0.0], "end": [length + 0.1, 0.0], "normal": [0.0, 1.0]}]}
+            "wall": [{"shape": "segment", "start": [-0.1, 0.0], "end": [length + 0.1, 0.0], "normal": [0.0, 1.0]}],
+            # a moving plate needs DBC walls (mDBC sets the wall velocity from the fluid every step); no
+            # density diffusion, as when the tolerances below were measured
+            "walls": {"condition": "dbc"}}
+    data["physics"]["density_diffusion"] = "none"
     sim = Simulation(build_case(validate_config(data)))
     p = sim.particles
     p.vel[: p.n][p.kind[: p.n] == KIND_WALL, 0] = speed

@@ -320,8 +320,9 @@ class Walls(_Model):
     """[walls]: the boundary condition of every [[wall]] particle (METHOD.md, "Solid walls")."""
 
     condition: Literal[WALL_CONDITIONS] = Field(  # type: ignore[valid-type]
-        "mdbc", description='"mdbc": modified DBC (English et al. 2022; default), each wall particle\'s density '
-        "from the first-order corrected interpolation at its ghost node mirrored into the fluid (2D only), no gap "
+        "mdbc", description='"mdbc": modified DBC (English et al. 2022; the default in 2D — a 3D case defaults to '
+        '"dbc"), each wall particle\'s density from the first-order corrected interpolation at its ghost node '
+        "mirrored into the fluid (2D only), no gap "
         'between fluid and wall; "dbc": dynamic boundary condition, wall density by the continuity equation, '
         "floored at ρ0 (the study's configuration).",
     )
@@ -637,6 +638,8 @@ class CaseConfig(_Model):
         for o in self.open_boundary:
             if isinstance(o.density, DensityImposed) and o.density.value is None:
                 o.density.value = self.physics.rho0
+        if d != 2 and "condition" not in self.walls.model_fields_set:
+            self.walls.condition = "dbc"  # the mDBC default is 2D only (no 3D ghost-node system yet)
         problems = _problems(self)
         if problems:
             raise CaseConfigError(problems)
