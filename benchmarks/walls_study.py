@@ -2,10 +2,10 @@
 
 Usage:
 
-    python benchmarks/walls_study.py "LABEL=summary.json" ["LABEL=summary.json" ...] > table.md
+    python benchmarks/walls_study.py "LABEL=summary.json[,more.json]" ["LABEL=…" ...] > table.md
 
 Each summary comes from a `floodsph validate … --json summary.json` run of the same problems with
-one option set (benchmarks/walls_study.sh runs the published set). For every problem the table
+one option set (several summaries of one set, comma-separated, are merged) (benchmarks/walls_study.sh runs the published set). For every problem the table
 has one row per judged metric (its time or gauge) and one column per option, holding MPE [%] for
 profiles and fronts and RMSE/H [%] for gauges (the `mpe_pct` field of the JSON), and, for the
 inflow problems, the shallow-water model's error against the same reference (the row the SPH
@@ -72,7 +72,12 @@ def main(argv: list[str]) -> int:
     if not argv or any("=" not in a for a in argv):
         print(__doc__, file=sys.stderr)
         return 2
-    runs = {label: load(Path(path)) for label, path in (a.split("=", 1) for a in argv)}
+    runs = {}
+    for label, paths in (a.split("=", 1) for a in argv):  # LABEL=a.json[,b.json…]: one set's summaries merged
+        merged: dict[str, dict] = {}
+        for path in paths.split(","):
+            merged.update(load(Path(path)))
+        runs[label] = merged
     print(table(runs))
     return 0
 
