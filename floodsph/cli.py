@@ -256,9 +256,9 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--particles", type=positive_int, default=20000, help="approximate particle count (default 20000)")
     b.add_argument("--steps", type=positive_int, default=200, help="timed steps after one warm-up step (default 200)")
     b.add_argument("--density-diffusion", choices=("none", "molteni", "fourtakas"),
-                   help="density-diffusion variant (default: the case file's, none)")
+                   help="density-diffusion variant (default: the case file's, fourtakas)")
     b.add_argument("--set", action="append", metavar="KEY=VALUE",
-                   help="override a field of the bench case, e.g. physics.wall_viscosity=0 (as for 'run')")
+                   help="override a field of the bench case, e.g. physics.wall_viscosity=1 (as for 'run')")
     b.add_argument("--pair-loop", choices=("symmetric", "gather"), default="symmetric",
                    help="pair loop to time: each pair once (default) or the gather reference path")
     b.add_argument("--json", type=output_file, help="also write the results to this JSON file")
