@@ -58,27 +58,35 @@ def classify_particles(pos, vel, rho, kind, n, lo, hi, rho_lo, rho_hi, problem):
 
 
 @njit(cache=True)
-def remove_outside(pos, kind, mass, n, lo, hi):
-    """Mark every fluid particle whose (finite) position lies outside the box [lo, hi] dead (compacted
-    at the next sort); returns (count removed, their mass [kg/m in 2D]). Non-finite positions are left
-    to the health check."""
+def remove_outside(pos, rho, kind, mass, n, lo, hi, rho_lo, rho_hi):
+    """Mark dead (compacted at the next sort) every fluid particle with a finite state that lies outside
+    the box [lo, hi], or whose density left [rho_lo, rho_hi] (spray that lost its neighbours); returns
+    (count outside the box, count out of the density range, their mass [kg/m in 2D]). Non-finite
+    states are left to the health check."""
     dim = pos.shape[1]
-    count = 0
+    n_outside = 0
+    n_density = 0
     removed = 0.0
     for a in range(n):
         if kind[a] != KIND_FLUID:
             continue
         outside = False
-        finite = True
+        finite = math.isfinite(rho[a])
         for k in range(dim):
             x = pos[a, k]
             finite = finite and math.isfinite(x)
             outside = outside or x < lo[k] or x > hi[k]
-        if outside and finite:
-            kind[a] = KIND_DEAD
-            count += 1
-            removed += mass[a]
-    return count, removed
+        if not finite:
+            continue
+        if outside:
+            n_outside += 1
+        elif rho[a] < rho_lo or rho[a] > rho_hi:
+            n_density += 1
+        else:
+            continue
+        kind[a] = KIND_DEAD
+        removed += mass[a]
+    return n_outside, n_density, removed
 
 
 @dataclass
@@ -112,10 +120,12 @@ class HealthCheck:
         self.rho_hi = 1.5 * rho0
         self._problem = np.zeros(capacity, dtype=np.int8)
 
-    def remove_leavers(self, particles) -> tuple[int, float]:
-        """``domain.on_exit = "remove"``: remove the fluid particles outside the box; (count, mass [kg/m in 2D])."""
-        count, removed = remove_outside(particles.pos, particles.kind, particles.mass, particles.n, self.lo, self.hi)
-        return int(count), float(removed)
+    def remove_leavers(self, particles) -> tuple[int, int, float]:
+        """``domain.on_exit = "remove"``: remove the fluid particles outside the box or the density bounds;
+        (count outside the box, count out of the density bounds, their mass [kg/m in 2D])."""
+        n_out, n_rho, removed = remove_outside(particles.pos, particles.rho, particles.kind, particles.mass,
+                                               particles.n, self.lo, self.hi, self.rho_lo, self.rho_hi)
+        return int(n_out), int(n_rho), float(removed)
 
     def work_arrays(self) -> list[np.ndarray]:
         """The particle-sized work arrays this check holds (for memory accounting)."""

@@ -134,7 +134,7 @@ def resume_run(run_dir: Path, t_end: float | None = None, progress: bool = True,
 
 
 def _mass_balance_state(path: Path, time: float, zone_names: list[str], fluid_mass_now: float) -> dict:
-    """Initial fluid mass, per-zone cumulative in/out and the mass removed outside the domain [kg/m in 2D]
+    """Initial fluid mass, per-zone cumulative in/out and the mass removed by domain.on_exit [kg/m in 2D]
     at ``time`` from mass_balance.csv."""
     if not path.is_file():
         if zone_names:
@@ -148,7 +148,7 @@ def _mass_balance_state(path: Path, time: float, zone_names: list[str], fluid_ma
     return {"initial": float(cols["fluid_mass_kg"][0]),
             "in": [float(cols[f"{name}_in_kg"][k]) for name in zone_names],
             "out": [float(cols[f"{name}_out_kg"][k]) for name in zone_names],
-            "left": float(cols["mass_left_domain_kg"][k]) if "mass_left_domain_kg" in cols else 0.0}
+            "left": float(cols["mass_removed_kg"][k]) if "mass_removed_kg" in cols else 0.0}
 
 
 def _run(case: Case, run_dir: Path, progress: bool, log, resume=None, manifest=None,
@@ -216,9 +216,10 @@ def _run(case: Case, run_dir: Path, progress: bool, log, resume=None, manifest=N
     if "profile" in summary:
         for line in format_profile(summary["profile"]):
             log(line)
-    if summary["particles_left_domain"]:
-        log(f"  {summary['particles_left_domain']} fluid particles left the domain and were removed "
-            f"({summary['mass_left_domain_kg']:.6g} kg/m, in mass_balance.csv)")
+    if summary["particles_left_domain"] or summary["particles_density_out"]:
+        log(f"  removed (domain.on_exit = \"remove\"): {summary['particles_left_domain']} fluid particles that left "
+            f"the domain and {summary['particles_density_out']} whose density left [0.5, 1.5] ρ0, "
+            f"{summary['mass_removed_kg']:.6g} kg/m in all (mass_balance.csv)")
     return summary, run_dir
 
 

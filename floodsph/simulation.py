@@ -104,8 +104,9 @@ class Simulation:
         self.speed_max_ms = 0.0  #: largest fluid speed seen at an output frame [m/s] (the Mach check)
         self.speed_max_time_s = 0.0
         self.remove_leavers = case.config.domain.on_exit == "remove"
-        self.mass_left_domain_kg = 0.0  #: fluid mass removed outside the domain box (on_exit = "remove") [kg/m in 2D]
-        self.particles_left_domain = 0
+        self.mass_removed_kg = 0.0  #: fluid mass removed by domain.on_exit = "remove" [kg/m in 2D]
+        self.particles_left_domain = 0  #: of those, outside the box
+        self.particles_density_out = 0  #: of those, out of the density bounds (spray)
         zones = getattr(case, "zones", [])
         self.open_bc = None
         self._spawn_bound = 0
@@ -126,18 +127,18 @@ class Simulation:
             self.log(f"particle capacity grown to {p.capacity} (needed {needed})")
 
     def resume_at(self, time: float, frame_index: int, mass_initial_kg: float, zone_mass_in, zone_mass_out,
-                  mass_left_domain_kg: float = 0.0) -> None:
+                  mass_removed_kg: float = 0.0) -> None:
         """Continue a run from its frame ``frame_index`` at ``time`` [s], whose state ``case.particles``
         already holds: the clock, the frame numbering, the output times already written, the initial
         fluid mass, the cumulative mass in / out through each open boundary [kg/m in 2D, one
-        value per zone; empty without zones] and the mass removed outside the domain are restored.
+        value per zone; empty without zones] and the mass removed by ``domain.on_exit`` are restored.
         ``run()`` then rewrites that frame (the same state) and goes on from it."""
         self.time = float(time)
         self.stats.frames = int(frame_index)
         self.stats.t_reached_s = self.time
         self.schedule.skip_through(self.time)
         self.mass_initial_kg = float(mass_initial_kg)
-        self.mass_left_domain_kg = float(mass_left_domain_kg)
+        self.mass_removed_kg = float(mass_removed_kg)
         if self.open_bc is not None:
             self.open_bc.mass_in[:] = zone_mass_in
             self.open_bc.mass_out[:] = zone_mass_out
@@ -250,9 +251,10 @@ class Simulation:
                 timer = self.timer
                 if self.remove_leavers:
                     with timer.phase("domain_exit"):
-                        count, mass = self.health.remove_leavers(self.particles)
-                    self.particles_left_domain += count
-                    self.mass_left_domain_kg += mass
+                        n_out, n_rho, mass = self.health.remove_leavers(self.particles)
+                    self.particles_left_domain += n_out
+                    self.particles_density_out += n_rho
+                    self.mass_removed_kg += mass
                 with timer.phase("health"):
                     problem = self.health.check(self.particles, t_new, s.steps)
                 if problem is not None:
@@ -327,8 +329,9 @@ class Simulation:
             "warnings": list(getattr(self.case, "warnings", [])),
             "mass_in_kg": self.mass_in_kg,
             "mass_out_kg": self.mass_out_kg,
-            "mass_left_domain_kg": self.mass_left_domain_kg,
+            "mass_removed_kg": self.mass_removed_kg,
             "particles_left_domain": self.particles_left_domain,
+            "particles_density_out": self.particles_density_out,
             "particles_buffer": p.count(KIND_BUFFER),
             "zones": self.zone_masses(),
             "time_step": {**self.integrator.dt_stats.report(), "speed_max_ms": self.speed_max_ms,

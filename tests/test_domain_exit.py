@@ -51,19 +51,34 @@ def test_removed_spill_closes_the_mass_book_at_every_frame(tmp_path):
     summary, run = _spill(tmp_path, "remove")
     assert summary["status"] == "completed"
     assert summary["particles_left_domain"] > 10  # the spill is real, not one stray particle
-    left = summary["mass_left_domain_kg"]
+    left = summary["mass_removed_kg"]
     assert left == pytest.approx(summary["mass_initial_kg"] - summary["mass_final_kg"], rel=1e-12)
     _, cols = read_gauge_csv(run / "mass_balance.csv")
-    assert cols["mass_left_domain_kg"][-1] == pytest.approx(left, rel=1e-12)
-    assert np.all(np.diff(cols["mass_left_domain_kg"]) >= 0.0)
+    assert cols["mass_removed_kg"][-1] == pytest.approx(left, rel=1e-12)
+    assert np.all(np.diff(cols["mass_removed_kg"]) >= 0.0)
     assert np.max(np.abs(cols["balance_error_kg"])) < 1e-12 * cols["fluid_mass_kg"][0]
 
 
 def test_resumed_spill_keeps_the_mass_that_left_before_the_stop(tmp_path):
     whole, _ = _spill(tmp_path, "remove", name="whole")
     first, run = _spill(tmp_path, "remove", t_end=0.6, name="split")
-    assert 0 < first["mass_left_domain_kg"] < whole["mass_left_domain_kg"]
+    assert 0 < first["mass_removed_kg"] < whole["mass_removed_kg"]
     resumed, _ = resume_run(run, t_end=0.8, progress=False, log=lambda m: None)
-    assert resumed["mass_left_domain_kg"] == pytest.approx(whole["mass_left_domain_kg"], rel=1e-9)
+    assert resumed["mass_removed_kg"] == pytest.approx(whole["mass_removed_kg"], rel=1e-9)
     _, cols = read_gauge_csv(run / "mass_balance.csv")
     assert np.max(np.abs(cols["balance_error_kg"])) < 1e-12 * cols["fluid_mass_kg"][0]
+
+
+def test_remove_takes_fluid_outside_the_box_or_the_density_bounds_and_leaves_the_rest():
+    from floodsph.diagnostics import remove_outside
+    from floodsph.particles import KIND_DEAD, KIND_FLUID, KIND_WALL
+
+    pos = np.array([[0.5, 0.5], [1.5, 0.5], [0.5, 0.5], [0.5, 0.5], [0.5, 0.5], [-0.2, 0.5], [0.5, np.nan]])
+    rho = np.array([1000.0, 1000.0, 400.0, 1600.0, np.nan, 1000.0, 1000.0])
+    kind = np.array([KIND_FLUID] * 5 + [KIND_WALL, KIND_FLUID], dtype=np.int8)
+    mass = np.arange(1.0, 8.0)
+    n_out, n_rho, removed = remove_outside(pos, rho, kind, mass, 7, np.zeros(2), np.ones(2), 500.0, 1500.0)
+    assert (n_out, n_rho) == (1, 2) and removed == pytest.approx(2.0 + 3.0 + 4.0)
+    # removed: outside the box (1), too light (2), too dense (3); kept: healthy (0), NaN density (4, for the
+    # health check to stop on), a wall (5), a NaN position (6)
+    assert list(kind) == [KIND_FLUID, KIND_DEAD, KIND_DEAD, KIND_DEAD, KIND_FLUID, KIND_WALL, KIND_FLUID]

@@ -51,10 +51,12 @@ class Domain(_Model):
     min: Vec = Field(description="Lower corner [x, z] in m (required); its length sets the dimension.")
     max: Vec = Field(description="Upper corner [x, z] in m (required); > min on every axis.")
     on_exit: Literal["stop", "remove"] = Field(
-        "stop", description='What a fluid particle leaving the box does: "stop" (default) — the run stops as '
-        'unstable, with a diagnosis (a particle through a wall is a failure); "remove" — it is removed at the end '
-        "of the step and its mass booked as mass_left_domain_kg (summary.json, mass_balance.csv): water "
-        "spilling over a wall or out of an open top, as an open-topped VOF domain loses it. A non-finite "
+        "stop", description='What a fluid particle that leaves the box, or whose density leaves [0.5, 1.5] ρ0, '
+        'does: "stop" (default) — the run stops as unstable, with a diagnosis (a particle through a wall is a '
+        'failure); "remove" — it is removed at the end of the step and its mass booked as mass_removed_kg '
+        "(summary.json, mass_balance.csv; the counts as particles_left_domain and particles_density_out): "
+        "water spilling over a wall or out of an open top, as an open-topped VOF domain loses it, and spray "
+        "that lost its neighbours (as DualSPHysics excludes particles out of its density range). A non-finite "
         "particle stops the run either way.")
 
     @model_validator(mode="after")

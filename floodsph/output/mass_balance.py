@@ -10,8 +10,7 @@ from .run_folder import MASS_BALANCE_NAME
 
 class MassBalanceRecorder:
     """Keeps ``run_dir/mass_balance.csv`` (rewritten atomically at each record): time [s], fluid mass,
-    total in, total out through open boundaries, the mass removed outside the domain box
-    (``domain.on_exit = "remove"``), the balance error (fluid − initial − in + out + left) and per-zone in/out
+    total in, total out through open boundaries, the mass removed by ``domain.on_exit = "remove"``, the balance error (fluid − initial − in + out + left) and per-zone in/out
     [kg/m in 2D].
 
     With ``resume=True`` the rows already in the file are kept, except those at or after the first
@@ -24,7 +23,7 @@ class MassBalanceRecorder:
         self.manifest = manifest
         self.sim = simulation
         names = [z["name"] for z in simulation.zone_masses()]
-        cols = ["time_s", "fluid_mass_kg", "mass_in_kg", "mass_out_kg", "mass_left_domain_kg", "balance_error_kg"]
+        cols = ["time_s", "fluid_mass_kg", "mass_in_kg", "mass_out_kg", "mass_removed_kg", "balance_error_kg"]
         for name in names:
             cols += [f"{name}_in_kg", f"{name}_out_kg"]
         self.header = ("# floodsph mass balance (2D: kg per metre of width); balance_error = fluid − initial − in + out + left\n"
@@ -40,7 +39,7 @@ class MassBalanceRecorder:
             self._trim = False
         sim = self.sim
         fluid = particles.fluid_mass()
-        m_in, m_out, m_left = sim.mass_in_kg, sim.mass_out_kg, sim.mass_left_domain_kg
+        m_in, m_out, m_left = sim.mass_in_kg, sim.mass_out_kg, sim.mass_removed_kg
         values = [time, fluid, m_in, m_out, m_left, fluid - sim.mass_initial_kg - m_in + m_out + m_left]
         for z in sim.zone_masses():
             values += [z["mass_in_kg"], z["mass_out_kg"]]
