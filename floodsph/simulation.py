@@ -231,6 +231,7 @@ class Simulation:
         self._emit_frame()
         s.output_time_s = 0.0  # count only output written inside the time loop
         loop_start = _time.perf_counter()
+        timer = self.timer
         try:
             while not self.schedule.done:
                 t_next = self.schedule.next_time()
@@ -248,7 +249,6 @@ class Simulation:
                 s.particles_max = max(s.particles_max, n)
                 s.dt_min_s = min(s.dt_min_s, dt)
                 s.dt_max_s = max(s.dt_max_s, dt)
-                timer = self.timer
                 if self.remove_leavers:
                     with timer.phase("domain_exit"):
                         n_out, n_rho, mass = self.health.remove_leavers(self.particles)

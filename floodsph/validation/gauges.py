@@ -29,15 +29,21 @@ from floodsph.validation.runs import (
 from floodsph.validation.spec import N_STATIONS, GaugeParams, Problem
 
 
+def run_scales(run_dir: Path) -> dict[str, float]:
+    """The scales of a run's gauges from its config.toml: {"H", "z0" [m] (the first fluid block's
+    height and bottom), "g" [m/s²], "dx" [m], "rho0" [kg/m³]}."""
+    cfg = read_config(Path(run_dir))
+    lower, upper = first_fluid_box(cfg)
+    return {"H": float(upper[-1]) - float(lower[-1]), "z0": float(lower[-1]), "g": gravity_magnitude(cfg),
+            "dx": float(cfg.particles.dx), "rho0": float(cfg.physics.rho0)}
+
+
 def gauge_series(run_dir: Path, name: str) -> tuple[np.ndarray, np.ndarray, dict[str, float]]:
-    """(T = t √(g/H), h/H, geometry {"H", "z0" [m], "g" [m/s²], "dx" [m]}) of surface gauge ``name``
+    """(T = t √(g/H), h/H, geometry :func:`run_scales`) of surface gauge ``name``
     of a run (see the module docstring). Empty arrays if the gauge CSV is missing."""
     run_dir = Path(run_dir)
-    cfg = read_config(run_dir)
-    lower, upper = first_fluid_box(cfg)
-    z0, H = float(lower[-1]), float(upper[-1]) - float(lower[-1])
-    g = gravity_magnitude(cfg)
-    geo = {"H": H, "z0": z0, "g": g, "dx": float(cfg.particles.dx)}
+    geo = run_scales(run_dir)
+    z0, H, g = geo["z0"], geo["H"], geo["g"]
     cols = gauge_csv(run_dir, name)
     if cols is None:
         return np.array([]), np.array([]), geo
@@ -45,20 +51,17 @@ def gauge_series(run_dir: Path, name: str) -> tuple[np.ndarray, np.ndarray, dict
     return t * math.sqrt(g / H), (eta - z0) / H, geo
 
 
-def pressure_series(run_dir: Path, name: str) -> tuple[np.ndarray, np.ndarray]:
-    """(T = t √(g/H), p/(ρ0 g H)) of point gauge ``name`` of a run (H, g as :func:`gauge_series`,
-    ρ0 = physics.rho0); empty arrays if the gauge CSV is missing or has no pressure. A sample with no
-    fluid within 2h (NaN in the CSV) is a dry sensor: p = 0, as the experiment's gauge pressure."""
-    run_dir = Path(run_dir)
-    cfg = read_config(run_dir)
-    lower, upper = first_fluid_box(cfg)
-    H = float(upper[-1]) - float(lower[-1])
-    g = gravity_magnitude(cfg)
-    cols = gauge_csv(run_dir, name)
+def pressure_series(run_dir: Path, name: str, scales: dict[str, float] | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(T = t √(g/H), p/(ρ0 g H)) of point gauge ``name`` of a run (``scales``: :func:`run_scales`, read
+    from the run when not given); empty arrays if the gauge CSV is missing or has no pressure. A sample
+    with no fluid within 2h (NaN in the CSV) is a dry sensor: p = 0, as the experiment's gauge pressure."""
+    geo = run_scales(run_dir) if scales is None else scales
+    H, g = geo["H"], geo["g"]
+    cols = gauge_csv(Path(run_dir), name)
     if cols is None or "pressure_pa" not in cols:
         return np.array([]), np.array([])
     p = np.nan_to_num(cols["pressure_pa"], nan=0.0)
-    return cols["time_s"] * math.sqrt(g / H), p / (float(cfg.physics.rho0) * g * H)
+    return cols["time_s"] * math.sqrt(g / H), p / (geo["rho0"] * g * H)
 
 
 #: p/(ρ g H) that marks the wave's arrival at a pressure sensor (reported, not scored)
@@ -79,12 +82,11 @@ def score_pressures(run_dir: Path, prm: GaugeParams) -> tuple[list[Metric], list
         return [], [], []
     cols = reference_columns(prm.pressure_file)
     T_ref = cols[prm.T_column]
-    cfg = read_config(Path(run_dir))
-    lower, upper = first_fluid_box(cfg)
-    H = float(upper[-1]) - float(lower[-1])
+    scales = run_scales(run_dir)
+    H = scales["H"]
     metrics, panels, notes = [], [], []
     for gauge, column in prm.pressure_gauges:
-        T, pn = pressure_series(run_dir, gauge)
+        T, pn = pressure_series(run_dir, gauge, scales)
         if T.size == 0:
             notes.append(f"no pressure in gauges/{gauge}.csv of the run folder")
         arrival = (f"first p ≥ {IMPACT_LEVEL:g} ρgH at T = {first_at_or_above(T, pn, IMPACT_LEVEL):.3g} (SPH), "
