@@ -38,20 +38,24 @@ def memory_per_particle(sim) -> float:
 def bytes_per_particle(dim: int, threads: int | None = None, sps: bool = False) -> float:
     """:func:`memory_per_particle` of a run with ``threads`` pair-loop threads (default Numba's), from
     the solver's own arrays allocated for one particle: the same arrays a run of any size holds
-    (``sps``: with the SPS stress work array of physics.viscosity = "laminar_sps")."""
+    (``sps``: with the SPS stress work array of physics.viscosity = "laminar_sps"). On one thread it
+    is exact; on more, the symmetric loop's chunk windows are taken at their bound, so it is an
+    upper bound."""
     import numba
     import numpy as np
 
     from floodsph.integrate.symplectic import StepWork
     from floodsph.nnps.cell_list import CellGrid, CellList
     from floodsph.particles import ParticleSet
+    from floodsph.physics.forces import BUFFER_ROWS_MAX
 
     threads = numba.get_num_threads() if threads is None else threads
+    buffer_rows = 1 if threads == 1 else int(math.ceil(BUFFER_ROWS_MAX))  # an upper bound on several threads
     one = SimpleNamespace(
         particles=ParticleSet.empty(dim, 1), scratch=ParticleSet.empty(dim, 1),
         integrator=SimpleNamespace(work=StepWork(1, dim, sps=sps)),  # sps: the SPS stress of "laminar_sps"
         cell_list=CellList(CellGrid(np.zeros(dim), 1.0, (1, 1, 1)), 1),
-        rates=SimpleNamespace(work_arrays=lambda: [np.zeros((threads, 1, dim + 3))]),  # symmetric loop buffers
+        rates=SimpleNamespace(work_arrays=lambda: [np.zeros((buffer_rows, dim + 3))]),  # symmetric loop windows
         health=SimpleNamespace(work_arrays=lambda: [np.zeros(1, np.int8)]),
     )
     return memory_per_particle(one)

@@ -34,11 +34,12 @@ def random_block(seed=0, dx=0.01, n_side=14, sliding_walls=False) -> ParticleSet
     return ParticleSet.from_arrays(pos, kind, mass, rho, vel=vel)
 
 
-def evaluate_rates(ps: ParticleSet, c, pair_loop: str = "symmetric") -> StepWork:
-    """Sort ``ps`` in place by a cell list and fill a StepWork with its rates under constants ``c``."""
+def evaluate_rates(ps: ParticleSet, c, pair_loop: str = "symmetric", chunks: int | None = None) -> StepWork:
+    """Sort ``ps`` in place by a cell list and fill a StepWork with its rates under constants ``c``
+    (``chunks``: the symmetric loop's chunk count, default the evaluator's)."""
     grid = CellGrid.covering(ps.pos[: ps.n].min(0), ps.pos[: ps.n].max(0), 2 * c.h * 1.02)
     cl = CellList(grid, ps.capacity)
     cl.sort(ps, ParticleSet.empty(2, ps.capacity))
     w = StepWork(ps.capacity, 2, sps=c.viscosity == "laminar_sps")
-    RateEvaluator(c, pair_loop=pair_loop).evaluate(ps.pos, ps.vel, ps.rho, ps, cl, w)
+    RateEvaluator(c, pair_loop=pair_loop, chunks=chunks).evaluate(ps.pos, ps.vel, ps.rho, ps, cl, w)
     return w

@@ -34,13 +34,25 @@ def test_particle_estimate_is_within_10_percent_of_build_case(name, coarse):
     assert consistency.initial_depth_max(cfg) == pytest.approx(case.depth_max, rel=1e-9)
 
 
-def test_bytes_per_particle_is_what_a_run_holds():
+def test_bytes_per_particle_is_what_a_run_holds_on_one_thread_and_bounds_it_on_two():
+    import numba
+
     from floodsph.bench import _step
     from floodsph.simulation import Simulation
 
-    sim = Simulation(build_case(load_case_config("hydrostatic", dx=0.02)))
-    _step(sim)  # allocates the pair loop's per-thread buffers
-    assert bytes_per_particle(2) == pytest.approx(memory_per_particle(sim))
+    threads = numba.get_num_threads()
+    held = {}
+    try:
+        for t in sorted({1, min(2, numba.config.NUMBA_NUM_THREADS)}):
+            numba.set_num_threads(t)
+            sim = Simulation(build_case(load_case_config("hydrostatic", dx=0.02)))
+            _step(sim)  # allocates the pair loop's chunk windows
+            held[t] = memory_per_particle(sim)
+    finally:
+        numba.set_num_threads(threads)
+    assert bytes_per_particle(2, threads=1) == pytest.approx(held[1])
+    if 2 in held:
+        assert held[1] <= held[2] <= bytes_per_particle(2, threads=2)
 
 
 def test_output_count_follows_the_schedule():

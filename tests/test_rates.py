@@ -111,3 +111,20 @@ def test_symmetric_and_gather_pair_loops_give_the_same_run():
     assert t_s == pytest.approx(t_g, rel=1e-9)
     assert np.abs(pos_s - pos_g).max() < 1e-9
     assert np.abs(rho_s - rho_g).max() < 1e-6
+
+
+@pytest.mark.parametrize("chunks", [1, 2, 7, 64, 1000])
+def test_symmetric_loop_gives_the_same_rates_for_any_chunking(chunks):
+    """However the sorted particles are split into chunks (windows overlapping one, several or no
+    neighbour chunk; more chunks than particles), the rates are the gather loop's to round-off."""
+    dx = 0.01
+    c = PhysicsConstants(dim=2, dx=dx, h=smoothing_length(dx, 2, 1.0), rho0=1000.0, gamma=7.0, c0=15.0,
+                         alpha=0.1, gravity=(0.0, -9.81), density_diffusion="fourtakas", delta=0.1)
+    ps = random_block(seed=5, dx=dx)
+    ref = evaluate_rates(ps, c, "gather")
+    ps = random_block(seed=5, dx=dx)
+    got = evaluate_rates(ps, c, "symmetric", chunks=chunks)
+    n = ps.n
+    assert np.allclose(got.acc[:n], ref.acc[:n], rtol=1e-12, atol=1e-12 * np.abs(ref.acc[:n]).max())
+    assert np.allclose(got.drho[:n], ref.drho[:n], rtol=1e-12, atol=1e-12 * np.abs(ref.drho[:n]).max())
+    assert np.array_equal(got.visc_max[:n], ref.visc_max[:n])

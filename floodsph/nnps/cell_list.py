@@ -139,18 +139,33 @@ def counting_sort(cell, n, n_cells, cell_start, order):
     return cell_start[n_cells]
 
 
-@njit(parallel=True, cache=True)
-def gather_float(src, dst, order, n):
-    """dst[i] = src[order[i]] for 1-D or 2-D arrays (rows)."""
-    for i in prange(n):
-        dst[i] = src[order[i]]
+#: the particle fields :func:`gather_particles` reorders, in its argument order; it must be the whole
+#: field table (floodsph.particles.PARTICLE_FIELDS), which the check below enforces at import
+GATHERED_FIELDS = ("pos", "vel", "rho", "press", "mass", "kind", "ident", "zone", "tracer")
+if tuple(f.name for f in PARTICLE_FIELDS) != GATHERED_FIELDS:  # pragma: no cover - a developer's error
+    raise ImportError("nnps.cell_list.gather_particles does not reorder the particle field table "
+                      f"{tuple(f.name for f in PARTICLE_FIELDS)}: update GATHERED_FIELDS and the kernel")
 
 
 @njit(parallel=True, cache=True)
-def gather_int(src, dst, order, n):
-    """Integer twin of :func:`gather_float` (separate so each dtype compiles once)."""
+def gather_particles(order, n, cell, cell_of, pos, vel, rho, press, mass, kind, ident, zone, tracer,
+                     pos_s, vel_s, rho_s, press_s, mass_s, kind_s, ident_s, zone_s, tracer_s):
+    """Slot i of the sorted order takes particle ``order[i]``: every field of the table
+    (GATHERED_FIELDS) into its ``_s`` twin, and its cell into ``cell_of`` — one parallel pass."""
+    dim = pos.shape[1]
     for i in prange(n):
-        dst[i] = src[order[i]]
+        a = order[i]
+        cell_of[i] = cell[a]
+        for k in range(dim):
+            pos_s[i, k] = pos[a, k]
+            vel_s[i, k] = vel[a, k]
+        rho_s[i] = rho[a]
+        press_s[i] = press[a]
+        mass_s[i] = mass[a]
+        kind_s[i] = kind[a]
+        ident_s[i] = ident[a]
+        zone_s[i] = zone[a]
+        tracer_s[i] = tracer[a]
 
 
 class CellList:
@@ -185,10 +200,9 @@ class CellList:
         origin, inv_cell, nx, n1, n2 = self.grid.as_tuple()
         assign_cells(particles.pos, particles.kind, n, origin, inv_cell, nx, n1, n2, self._cell)
         n_live = counting_sort(self._cell, n, self.grid.n_cells, self.cell_start, self._order)
-        gather_int(self._cell, self.cell_of, self._order, n_live)
-        for f in PARTICLE_FIELDS:
-            gather = gather_float if np.issubdtype(f.dtype, np.floating) else gather_int
-            gather(getattr(particles, f.name), getattr(scratch, f.name), self._order, n_live)
+        gather_particles(self._order, n_live, self._cell, self.cell_of,
+                         *(getattr(particles, name) for name in GATHERED_FIELDS),
+                         *(getattr(scratch, name) for name in GATHERED_FIELDS))
         for f in PARTICLE_FIELDS:
             a, b = getattr(particles, f.name), getattr(scratch, f.name)
             setattr(particles, f.name, b)

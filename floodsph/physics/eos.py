@@ -38,11 +38,19 @@ def hydrostatic_density(depth, rho0: float, g: float, b_tait: float, gamma: floa
     return tait_density(rho0 * g * depth, rho0, b_tait, gamma)
 
 
+@njit(inline="always", cache=True)
+def tait_state(rho: float, rho0: float, b_tait: float, c0: float, gamma: float):
+    """(P [Pa], c [m/s], P/ρ² [m⁵/(kg s²)]) of one particle: eq. (12), its sound speed, and the
+    pressure term of the momentum equation."""
+    p = tait_pressure(rho, rho0, b_tait, gamma)
+    return p, tait_sound_speed(rho, rho0, c0, gamma), p / (rho * rho)
+
+
 @njit(parallel=True, fastmath=True, cache=True)
 def update_pressure(rho, press, sound, prr, n, rho0, b_tait, c0, gamma):
     """Per particle: pressure (eq. 12), sound speed and P/ρ² for the momentum equation."""
     for a in prange(n):
-        p = tait_pressure(rho[a], rho0, b_tait, gamma)
+        p, c, q = tait_state(rho[a], rho0, b_tait, c0, gamma)
         press[a] = p
-        sound[a] = tait_sound_speed(rho[a], rho0, c0, gamma)
-        prr[a] = p / (rho[a] * rho[a])
+        sound[a] = c
+        prr[a] = q

@@ -7,15 +7,25 @@ import numpy as np
 
 from ..profiling import NULL_TIMER
 from .constants import PhysicsConstants
-from .eos import update_pressure
 from .kernels import kernel_tuple
 from .pair_terms import PairConstants
-from .rhs import RateOutput, RateState, particle_rates, particle_volumes, time_step_limits
-from .rhs_symmetric import particle_rates_symmetric
+from .rhs import RateOutput, RateState, particle_rates, particle_state, time_step_limits
+from .rhs_symmetric import chunk_windows, particle_rates_symmetric
 from .terms import DENSITY_DIFFUSION_MODE
 from .viscosity import VISC_ARTIFICIAL, VISC_LAMINAR_SPS, VISCOSITY_MODE, sps_stress
 
 PAIR_LOOPS = ("symmetric", "gather")
+
+#: chunks of the symmetric pair loop per thread, claimed by the threads one at a time: a thread that
+#: lost its core to another process then holds up one chunk, not its static share of the step
+#: (floodsph.threads, benchmarks/threads_under_load.py, docs/performance.md)
+CHUNKS_PER_THREAD = 8
+#: fewer chunks while their windows (own rows + forward neighbours) would exceed this many rows per
+#: particle: chunks much smaller than a row of cells would mostly repeat their neighbours' halos
+WINDOW_ROWS_MAX = 1.5
+#: rows per particle slot the symmetric loop's buffer can take on more than one thread: the windows'
+#: bound with the headroom of its allocation (floodsph.budget estimates memory from it)
+BUFFER_ROWS_MAX = WINDOW_ROWS_MAX * 1.25
 
 
 def pair_constants(c: PhysicsConstants) -> PairConstants:
@@ -43,13 +53,21 @@ class RateEvaluator:
 
     ``pair_loop``: "symmetric" (default; each pair once, rhs_symmetric.py) or "gather" (each
     particle sums over all its neighbours, rhs.py — the straightforward reference path).
+    ``chunks``: the symmetric loop's chunk count (default: 1 on one thread, else CHUNKS_PER_THREAD
+    per thread, fewer while the windows exceed WINDOW_ROWS_MAX rows per particle); any count gives
+    the same rates up to the order of the sums.
     """
 
-    def __init__(self, constants: PhysicsConstants, pair_loop: str = "symmetric"):
+    def __init__(self, constants: PhysicsConstants, pair_loop: str = "symmetric", chunks: int | None = None):
         if pair_loop not in PAIR_LOOPS:
             raise ValueError(f"pair_loop must be one of {PAIR_LOOPS}, got {pair_loop!r}")
         self.pair_loop = pair_loop
-        self._partial = np.zeros((0, 0, 0))
+        if chunks is not None and chunks < 1:
+            raise ValueError(f"chunks must be at least 1, got {chunks}")
+        self.chunks = chunks
+        self._partial = np.zeros((0, 0))
+        self._window = np.zeros((0, 3), dtype=np.int64)
+        self._counter = np.zeros(3, dtype=np.int64)  # chunk claims of the two passes, threads
         c = constants
         self.constants = c
         self.kern = kernel_tuple(c.dim, c.h)
@@ -58,7 +76,7 @@ class RateEvaluator:
         self.timer = NULL_TIMER  #: a floodsph.profiling.PhaseTimer for ``run --profile``
 
     def work_arrays(self) -> list[np.ndarray]:
-        """The particle-sized work arrays this evaluator holds (the symmetric loop's per-thread buffers)."""
+        """The particle-sized work arrays this evaluator holds (the symmetric loop's chunk windows)."""
         return [self._partial]
 
     def evaluate(self, pos, vel, rho, particles, cell_list, work) -> None:
@@ -67,8 +85,8 @@ class RateEvaluator:
         n = particles.n
         timer = self.timer
         with timer.phase("eos"):
-            update_pressure(rho, work.press, work.sound, work.prr, n, c.rho0, c.B, c.c0, c.gamma)
-            particle_volumes(particles.mass, rho, n, work.vol)
+            particle_state(rho, particles.mass, n, c.rho0, c.B, c.c0, c.gamma, work.press, work.sound, work.prr,
+                           work.vol)
         state = RateState(pos, vel, rho, particles.mass, particles.kind, work.prr, work.sound, work.sps_tau, work.vol)
         out = RateOutput(work.acc, work.drho, work.visc_max)
         cells = cell_list.as_tuple()
@@ -82,11 +100,26 @@ class RateEvaluator:
                 particle_rates(state, n, cells, self.pair_constants, self.gravity, out)
                 return
             threads = numba.get_num_threads()
-            shape = (threads, particles.capacity, c.dim + 3)
-            if self._partial.shape != shape:
-                self._partial = np.zeros(shape)
+            rows = self._chunk_windows(n, threads, cell_list, cells)
+            if self._partial.shape[0] < rows or self._partial.shape[1] != c.dim + 3:
+                # one row per particle slot, or the windows with headroom (n grows with inflow)
+                size = particles.capacity if rows <= particles.capacity else rows + rows // 4
+                self._partial = np.zeros((size, c.dim + 3))
+            self._counter[2] = threads
             particle_rates_symmetric(state, n, cell_list.cell_of, cells, self.pair_constants, self.gravity, out,
-                                     self._partial)
+                                     self._window, self._partial, self._counter)
+
+    def _chunk_windows(self, n, threads, cell_list, cells) -> int:
+        """Fill the chunk table of the symmetric loop (rhs_symmetric.chunk_windows); its total rows."""
+        n_chunks = self.chunks or (1 if threads == 1 else threads * CHUNKS_PER_THREAD)
+        while True:
+            if self._window.shape[0] != n_chunks + 1:
+                self._window = np.zeros((n_chunks + 1, 3), dtype=np.int64)
+            rows = chunk_windows(n, n_chunks, cell_list.cell_of, cells.cell_start, cells.nx, cells.n1, cells.n2,
+                                 self._window)
+            if self.chunks or n_chunks <= threads or rows <= WINDOW_ROWS_MAX * n:
+                return rows
+            n_chunks = max(threads, n_chunks // 2)
 
     def limits(self, work, particles) -> tuple[float, float]:
         """(max |a|, max viscous term) over fluid particles."""

@@ -21,6 +21,7 @@ from numba import njit, prange
 
 from ..nnps.cell_list import particle_stencil, row_particles
 from ..particles import KIND_FLUID
+from .eos import tait_state
 from .kernels import wendland_f
 from .pair_terms import (
     artificial_viscosity,
@@ -54,13 +55,18 @@ class RateState(NamedTuple):
     prr: np.ndarray  #: P/ρ² [m⁵/(kg s²)]
     sound: np.ndarray  #: local sound speed c [m/s]
     tau: np.ndarray  #: (capacity, 3 | 6) SPS τ/ρ² (viscosity.py); read with "laminar_sps" only, else empty
-    vol: np.ndarray  #: particle volume V = m/ρ [m^dim, per m in 2D] (:func:`particle_volumes`)
+    vol: np.ndarray  #: particle volume V = m/ρ [m^dim, per m in 2D] (:func:`particle_state`)
 
 
 @njit(parallel=True, fastmath=True, cache=True)
-def particle_volumes(mass, rho, n, vol):
-    """V_a = m_a/ρ_a of every live particle, once per rate evaluation (the pair terms read V_b, not m_b/ρ_b)."""
+def particle_state(rho, mass, n, rho0, b_tait, c0, gamma, press, sound, prr, vol):
+    """What the pair terms read of each live particle, in one pass per rate evaluation: pressure
+    (eq. 12), sound speed, P/ρ² and the volume V_a = m_a/ρ_a (the pair terms read V_b, not m_b/ρ_b)."""
     for a in prange(n):
+        p, c, q = tait_state(rho[a], rho0, b_tait, c0, gamma)
+        press[a] = p
+        sound[a] = c
+        prr[a] = q
         vol[a] = mass[a] / rho[a]
 
 

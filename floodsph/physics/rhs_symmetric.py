@@ -1,11 +1,14 @@
 """Symmetric pair loop: every neighbour pair evaluated once (half stencil), same physics as rhs.py.
 
-Each thread takes a contiguous chunk of the sorted particles and visits, for each particle a, the
-pairs (a, b) with b later in the cell order: the rest of a's row of cells (from a + 1 to the end
-of cell i0 + 1) and the forward rows of the stencil. Both members' rates are accumulated into the
-thread's private buffer (no write conflicts); a second pass sums the buffers. Pair decisions use
-the cell each particle was binned in at the sort, so no pair is missed or counted twice.
-The pair physics is composed from pair_terms.py, exactly as in the gather loop.
+The sorted particles are split into chunks, more of them than threads, handed out to the threads
+dynamically (one chunk at a time), so a thread that lost its core to another process holds up only
+the chunk it is on. For each particle a of its chunk, a thread visits the pairs (a, b) with b later
+in the cell order: the rest of a's row of cells (from a + 1 to the end of cell i0 + 1) and the
+forward rows of the stencil. Both members' rates go to the chunk's private window of rows (no
+write conflicts): the particles it owns and the forward neighbours they reach (:func:`chunk_windows`).
+A second pass sums, for each particle, the windows that hold it. Pair decisions use the cell each
+particle was binned in at the sort, so no pair is missed or counted twice. The pair physics is
+composed from pair_terms.py, exactly as in the gather loop.
 """
 
 from __future__ import annotations
@@ -13,6 +16,7 @@ from __future__ import annotations
 from numba import njit, prange
 
 from ..nnps.cell_list import neighbour_span, row_particles
+from ..threads import claim
 from .kernels import wendland_f
 from .pair_terms import (
     artificial_viscosity,
@@ -37,9 +41,10 @@ from .viscosity import VISC_ARTIFICIAL, VISC_LAMINAR_SPS, pair_sps_stress
 
 
 @njit(inline="always", cache=True)
-def _pair(a, b, pos, vel, rho, mass, kind, prr, sound, tau, vol, consts, dim, part):
-    """Accumulate the interaction of pair (a, b) into both particles' rows of ``part``
-    ([acc…, dρ/dt, δ-SPH sum, visc max]); the arrays are those of a RateState, ``consts`` PairConstants."""
+def _pair(a, b, pos, vel, rho, mass, kind, prr, sound, tau, vol, consts, dim, part, ra, rb):
+    """Accumulate the interaction of pair (a, b) into rows ``ra`` (for a) and ``rb`` (for b) of
+    ``part`` ([acc…, dρ/dt, δ-SPH sum, visc max]); the arrays are those of a RateState, ``consts``
+    PairConstants."""
     ka = kind[a]
     kb = kind[b]
     if not (gets_density_rate(ka) or gets_density_rate(kb)) or not pair_interacts(ka, kb):
@@ -50,8 +55,8 @@ def _pair(a, b, pos, vel, rho, mass, kind, prr, sound, tau, vol, consts, dim, pa
     fab = wendland_f(r2, consts.inv_h, consts.fac_grad)
     ma = mass[a]
     mb = mass[b]
-    part[a, dim] += continuity_term(mb, vr, fab)
-    part[b, dim] += continuity_term(ma, vr, fab)
+    part[ra, dim] += continuity_term(mb, vr, fab)
+    part[rb, dim] += continuity_term(ma, vr, fab)
     a_acc = gets_acceleration(ka)
     b_acc = gets_acceleration(kb)
     if not (a_acc or b_acc):
@@ -66,18 +71,18 @@ def _pair(a, b, pos, vel, rho, mass, kind, prr, sound, tau, vol, consts, dim, pa
     common = momentum_coefficient(prr[a], prr[b], pi_ab, fab)  # the pair force is antisymmetric
     if a_acc:
         coef = -mb * common
-        part[a, 0] += coef * d0
-        part[a, 1] += coef * d1
+        part[ra, 0] += coef * d0
+        part[ra, 1] += coef * d1
         if dim == 3:
-            part[a, 2] += coef * d2
-        part[a, dim + 2] = max(part[a, dim + 2], vdt)
+            part[ra, 2] += coef * d2
+        part[ra, dim + 2] = max(part[ra, dim + 2], vdt)
     if b_acc:
         coef = ma * common
-        part[b, 0] += coef * d0
-        part[b, 1] += coef * d1
+        part[rb, 0] += coef * d0
+        part[rb, 1] += coef * d1
         if dim == 3:
-            part[b, 2] += coef * d2
-        part[b, dim + 2] = max(part[b, dim + 2], vdt)
+            part[rb, 2] += coef * d2
+        part[rb, dim + 2] = max(part[rb, dim + 2], vdt)
     if consts.visc_mode != VISC_ARTIFICIAL:
         # physical viscosity: a receives m_b (L_ab v_ab + s·∇_a W_ab), b the opposite with m_a
         fv = viscosity_factor(ka, kb, consts.wall_visc)
@@ -93,87 +98,128 @@ def _pair(a, b, pos, vel, rho, mass, kind, prr, sound, tau, vol, consts, dim, pa
             f1 += fv * t1
             f2 += fv * t2
         if a_acc:
-            part[a, 0] += mb * f0
-            part[a, 1] += mb * f1
+            part[ra, 0] += mb * f0
+            part[ra, 1] += mb * f1
             if dim == 3:
-                part[a, 2] += mb * f2
+                part[ra, 2] += mb * f2
         if b_acc:
-            part[b, 0] -= ma * f0
-            part[b, 1] -= ma * f1
+            part[rb, 0] -= ma * f0
+            part[rb, 1] -= ma * f1
             if dim == 3:
-                part[b, 2] -= ma * f2
+                part[rb, 2] -= ma * f2
     if consts.ddt_mode != DDT_NONE and pair_diffuses(ka, kb):
         dz = d2 if dim == 3 else d1
         psi_ab, psi_ba = density_diffusion_psi_pair(consts.ddt_mode, rho_a, rho_b, dz, consts.rho0,
                                                     consts.hydro_coef, consts.inv_gamma)
-        part[a, dim + 1] += density_diffusion_term(psi_ab, fab, r2, inv_r2e, vol[b])
-        part[b, dim + 1] += density_diffusion_term(psi_ba, fab, r2, inv_r2e, vol[a])
+        part[ra, dim + 1] += density_diffusion_term(psi_ab, fab, r2, inv_r2e, vol[b])
+        part[rb, dim + 1] += density_diffusion_term(psi_ba, fab, r2, inv_r2e, vol[a])
 
 
 @njit(cache=True)
-def particle_rates_symmetric(state, n, cell_of, cells, consts, gravity, out, partial):
+def chunk_windows(n, n_chunks, cell_of, cell_start, nx, n1, n2, window):
+    """Split the ``n`` sorted particles into ``n_chunks`` chunks and fill ``window`` (n_chunks + 1, 3):
+    row t = (first particle of chunk t, past-last row its pairs can write, first buffer row of its
+    window); row n_chunks = (n, n, total buffer rows). Returns the total buffer rows.
+
+    A pair (a, b) found from a in cell c has b in a cell ≤ c + nx + 1 (2D) or c + nx·n1 + nx + 1 (3D),
+    the last cell of the forward stencil; so chunk t's window ends at the end of that cell of its
+    last particle. Both ends grow with t, which the reduction relies on.
+    """
+    n_cells = nx * n1 * n2
+    reach = nx + 2 + (nx * n1 if n2 > 1 else 0)  # past-last cell of the forward stencil, minus c
+    rows = 0
+    hi = 0
+    for t in range(n_chunks):
+        a_lo = (t * n) // n_chunks
+        a_hi = ((t + 1) * n) // n_chunks
+        hi = max(hi, a_hi)  # a running maximum, also over empty chunks
+        if a_hi > a_lo:
+            hi = max(hi, min(n, cell_start[min(cell_of[a_hi - 1] + reach, n_cells)]))
+        window[t, 0] = a_lo
+        window[t, 1] = hi
+        window[t, 2] = rows
+        rows += hi - a_lo
+    window[n_chunks, 0] = n
+    window[n_chunks, 1] = n
+    window[n_chunks, 2] = rows
+    return rows
+
+
+@njit(cache=True)
+def particle_rates_symmetric(state, n, cell_of, cells, consts, gravity, out, window, partial, counter):
     """Same outputs as :func:`floodsph.physics.rhs.particle_rates`, each pair computed once.
 
     ``state`` a RateState, ``cells`` the CellArrays of the sort, ``consts`` PairConstants, ``gravity``
     the tuple g [m/s²], ``out`` a RateOutput; ``cell_of[a]`` is the cell particle a was binned in;
-    ``partial`` is a work array (n_threads, capacity, dim + 3) holding per-thread
-    [acc…, dρ/dt, δ-SPH sum, visc max].
+    ``window`` the chunk table of :func:`chunk_windows` and ``partial`` a work array of at least its
+    total rows × (dim + 3), holding each chunk's [acc…, dρ/dt, δ-SPH sum, visc max]; ``counter`` an
+    int64 array [pair-pass claims, sum-pass claims, threads]: the threads claim the chunks from its
+    first two entries (floodsph.threads); the third is how many threads take part.
     """
     pos, vel, rho, mass, kind, prr, sound, tau, vol = state
     cell_start, _, _, nx, n1, n2 = cells
     acc, drho, visc_max = out
     _particle_rates_symmetric(pos, vel, rho, mass, kind, prr, sound, tau, vol, n, cell_of, cell_start, nx, n1, n2,
-                              consts, gravity, acc, drho, visc_max, partial)
+                              consts, gravity, acc, drho, visc_max, window, partial, counter)
 
 
-# arrays one by one, not in tuples: see the note above rhs._particle_rates (Numba parfors and tuples)
-@njit(parallel=True, fastmath=True, cache=True)
-def _particle_rates_symmetric(pos, vel, rho, mass, kind, prr, sound, tau, vol, n, cell_of, cell_start, nx, n1, n2,
-                              consts, gravity, acc, drho, visc_max, partial):
-    ddt_coef = consts.ddt_coef
-    dim = len(gravity)
-    n_chunks = partial.shape[0]
-    width = dim + 3
-    for t in prange(n_chunks):
-        part = partial[t]
-        for a in range(n):
-            for k in range(width):
-                part[a, k] = 0.0
-        a_lo = (t * n) // n_chunks
-        a_hi = ((t + 1) * n) // n_chunks
-        for a in range(a_lo, a_hi):
-            c = cell_of[a]
-            i0 = c % nx
-            i1 = (c // nx) % n1
-            i2 = c // (nx * n1)
-            lo0, hi0 = neighbour_span(i0, nx)
-            lo1, hi1 = neighbour_span(i1, n1)
-            hi2 = neighbour_span(i2, n2)[1]
-            # the rest of a's own row of cells
-            last = row_particles(cell_start, i1, i2, nx, n1, lo0, hi0)[1]
-            for b in range(a + 1, last):
-                _pair(a, b, pos, vel, rho, mass, kind, prr, sound, tau, vol, consts, dim, part)
-            # forward rows: (i1 + 1, i2), and in 3D every (j1, i2 + 1)
-            for j2 in range(i2, hi2):
-                for j1 in range(i1 + 1 if j2 == i2 else lo1, hi1):
-                    first, last = row_particles(cell_start, j1, j2, nx, n1, lo0, hi0)
-                    for b in range(first, last):
-                        _pair(a, b, pos, vel, rho, mass, kind, prr, sound, tau, vol, consts, dim, part)
-    for a in prange(n):
+@njit(inline="always", cache=True)
+def _chunk_pairs(t, pos, vel, rho, mass, kind, prr, sound, tau, vol, cell_of, cell_start, nx, n1, n2, consts, dim,
+                 window, part):
+    """Visit every pair (a, b > a) of the particles a of chunk ``t``, into the chunk's window of ``part``."""
+    base = window[t, 2] - window[t, 0]  # buffer row of particle a: base + a
+    for r in range(window[t, 2], window[t + 1, 2]):
+        for k in range(dim + 3):
+            part[r, k] = 0.0
+    for a in range(window[t, 0], window[t + 1, 0]):
+        c = cell_of[a]
+        i0 = c % nx
+        i1 = (c // nx) % n1
+        i2 = c // (nx * n1)
+        lo0, hi0 = neighbour_span(i0, nx)
+        lo1, hi1 = neighbour_span(i1, n1)
+        hi2 = neighbour_span(i2, n2)[1]
+        ra = base + a
+        # the rest of a's own row of cells
+        last = row_particles(cell_start, i1, i2, nx, n1, lo0, hi0)[1]
+        for b in range(a + 1, last):
+            _pair(a, b, pos, vel, rho, mass, kind, prr, sound, tau, vol, consts, dim, part, ra, base + b)
+        # forward rows: (i1 + 1, i2), and in 3D every (j1, i2 + 1)
+        for j2 in range(i2, hi2):
+            for j1 in range(i1 + 1 if j2 == i2 else lo1, hi1):
+                first, last = row_particles(cell_start, j1, j2, nx, n1, lo0, hi0)
+                for b in range(first, last):
+                    _pair(a, b, pos, vel, rho, mass, kind, prr, sound, tau, vol, consts, dim, part, ra, base + b)
+
+
+@njit(inline="always", cache=True)
+def _chunk_sum(t, kind, ddt_coef, gravity, dim, window, part, acc, drho, visc_max):
+    """Rates of the particles of chunk ``t``: the sum of the windows that hold each one — its own
+    chunk's and those of earlier chunks reaching past it (window ends grow with the chunk)."""
+    for a in range(window[t, 0], window[t + 1, 0]):
         ka = kind[a]
         d = 0.0
         ddt = 0.0
         vmax = 0.0
-        for t in range(n_chunks):
-            d += partial[t, a, dim]
-            ddt += partial[t, a, dim + 1]
-            vmax = max(vmax, partial[t, a, dim + 2])
+        s0 = 0.0
+        s1 = 0.0
+        s2 = 0.0
+        u = t
+        while u >= 0 and window[u, 1] > a:
+            r = window[u, 2] - window[u, 0] + a
+            s0 += part[r, 0]
+            s1 += part[r, 1]
+            if dim == 3:
+                s2 += part[r, 2]
+            d += part[r, dim]
+            ddt += part[r, dim + 1]
+            vmax = max(vmax, part[r, dim + 2])
+            u -= 1
         if gets_acceleration(ka):
-            for k in range(dim):
-                s = 0.0
-                for t in range(n_chunks):
-                    s += partial[t, a, k]
-                acc[a, k] = s + gravity[k]
+            acc[a, 0] = s0 + gravity[0]
+            acc[a, 1] = s1 + gravity[1]
+            if dim == 3:
+                acc[a, 2] = s2 + gravity[2]
             drho[a] = d + ddt_coef * ddt
             visc_max[a] = vmax
         else:
@@ -181,3 +227,26 @@ def _particle_rates_symmetric(pos, vel, rho, mass, kind, prr, sound, tau, vol, n
                 acc[a, k] = 0.0
             drho[a] = d if gets_density_rate(ka) else 0.0
             visc_max[a] = 0.0
+
+
+# arrays one by one, not in tuples: see the note above rhs._particle_rates (Numba parfors and tuples)
+@njit(parallel=True, fastmath=True, cache=True)
+def _particle_rates_symmetric(pos, vel, rho, mass, kind, prr, sound, tau, vol, n, cell_of, cell_start, nx, n1, n2,
+                              consts, gravity, acc, drho, visc_max, window, part, counter):
+    dim = len(gravity)
+    n_chunks = window.shape[0] - 1
+    workers = min(counter[2], n_chunks)
+    counter[0] = 0
+    counter[1] = 0
+    # each worker claims chunks until none is left (floodsph.threads): pairs, then sums
+    for _ in prange(workers):
+        t = claim(counter, 0)
+        while t < n_chunks:
+            _chunk_pairs(t, pos, vel, rho, mass, kind, prr, sound, tau, vol, cell_of, cell_start, nx, n1, n2, consts,
+                         dim, window, part)
+            t = claim(counter, 0)
+    for _ in prange(workers):
+        t = claim(counter, 1)
+        while t < n_chunks:
+            _chunk_sum(t, kind, consts.ddt_coef, gravity, dim, window, part, acc, drho, visc_max)
+            t = claim(counter, 1)
