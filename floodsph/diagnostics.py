@@ -25,68 +25,52 @@ PROBLEM_TEXT = {
 
 
 @njit(parallel=True, cache=True)
-def classify_particles(pos, vel, rho, kind, n, lo, hi, rho_lo, rho_hi, problem):
-    """problem[a] = the first failing check of particle a (0 if healthy); returns the count failing.
+def classify_particles(pos, vel, rho, kind, mass, n, lo, hi, rho_lo, rho_hi, remove, problem):
+    """problem[a] = the first failing check of particle a (0 if healthy), in one pass over the particles.
 
-    Dead slots are skipped; NaN is checked for every other kind; density bounds [rho_lo, rho_hi] for fluid only; the domain box
-    [lo, hi] for every kind.
+    Dead slots are skipped; NaN is checked for every other kind (position, velocity, density);
+    density bounds [rho_lo, rho_hi] for fluid only; the domain box [lo, hi] for every kind.
+    With ``remove`` (domain.on_exit = "remove"), a fluid particle whose position and density are finite
+    but which lies outside the box or the density bounds (spray that lost its neighbours) is marked
+    dead instead (compacted at the next sort) and does not fail.
+    Returns (count failing, count removed outside the box, count removed out of the density bounds,
+    removed mass [kg/m in 2D]).
     """
     dim = pos.shape[1]
     bad = 0
+    n_outside = 0
+    n_density = 0
+    removed = 0.0
     for a in prange(n):
         code = PROBLEM_NONE
         if kind[a] == KIND_DEAD:
             problem[a] = code
             continue
         ok = math.isfinite(rho[a])
+        outside = False
         for k in range(dim):
             ok = ok and math.isfinite(pos[a, k]) and math.isfinite(vel[a, k])
+            outside = outside or pos[a, k] < lo[k] or pos[a, k] > hi[k]
         if not ok:
             code = PROBLEM_NAN
         elif kind[a] == KIND_FLUID and rho[a] < rho_lo:
             code = PROBLEM_DENSITY_LOW
         elif kind[a] == KIND_FLUID and rho[a] > rho_hi:
             code = PROBLEM_DENSITY_HIGH
-        else:
-            for k in range(dim):
-                if pos[a, k] < lo[k] or pos[a, k] > hi[k]:
-                    code = PROBLEM_OUTSIDE
+        elif outside:
+            code = PROBLEM_OUTSIDE
+        if remove and code != PROBLEM_NONE and code != PROBLEM_NAN and kind[a] == KIND_FLUID:
+            if outside:
+                n_outside += 1
+            else:
+                n_density += 1
+            removed += mass[a]
+            kind[a] = KIND_DEAD
+            code = PROBLEM_NONE
         problem[a] = code
         if code != PROBLEM_NONE:
             bad += 1
-    return bad
-
-
-@njit(cache=True)
-def remove_outside(pos, rho, kind, mass, n, lo, hi, rho_lo, rho_hi):
-    """Mark dead (compacted at the next sort) every fluid particle with a finite state that lies outside
-    the box [lo, hi], or whose density left [rho_lo, rho_hi] (spray that lost its neighbours); returns
-    (count outside the box, count out of the density range, their mass [kg/m in 2D]). Non-finite
-    states are left to the health check."""
-    dim = pos.shape[1]
-    n_outside = 0
-    n_density = 0
-    removed = 0.0
-    for a in range(n):
-        if kind[a] != KIND_FLUID:
-            continue
-        outside = False
-        finite = math.isfinite(rho[a])
-        for k in range(dim):
-            x = pos[a, k]
-            finite = finite and math.isfinite(x)
-            outside = outside or x < lo[k] or x > hi[k]
-        if not finite:
-            continue
-        if outside:
-            n_outside += 1
-        elif rho[a] < rho_lo or rho[a] > rho_hi:
-            n_density += 1
-        else:
-            continue
-        kind[a] = KIND_DEAD
-        removed += mass[a]
-    return n_outside, n_density, removed
+    return bad, n_outside, n_density, removed
 
 
 @dataclass
@@ -119,25 +103,24 @@ class HealthCheck:
         self.rho_lo = 0.5 * rho0
         self.rho_hi = 1.5 * rho0
         self._problem = np.zeros(capacity, dtype=np.int8)
-
-    def remove_leavers(self, particles) -> tuple[int, int, float]:
-        """``domain.on_exit = "remove"``: remove the fluid particles outside the box or the density bounds;
-        (count outside the box, count out of the density bounds, their mass [kg/m in 2D])."""
-        n_out, n_rho, removed = remove_outside(particles.pos, particles.rho, particles.kind, particles.mass,
-                                               particles.n, self.lo, self.hi, self.rho_lo, self.rho_hi)
-        return int(n_out), int(n_rho), float(removed)
+        self.removed = (0, 0, 0.0)  #: what the last check removed (see :meth:`check`)
 
     def work_arrays(self) -> list[np.ndarray]:
         """The particle-sized work arrays this check holds (for memory accounting)."""
         return [self._problem]
 
-    def check(self, particles, time: float, step: int, max_examples: int = 5) -> Instability | None:
-        """None if healthy, else an :class:`Instability` describing the worst offence."""
+    def check(self, particles, time: float, step: int, remove: bool = False, max_examples: int = 5) -> Instability | None:
+        """None if healthy, else an :class:`Instability` describing the worst offence. With ``remove``
+        (domain.on_exit = "remove"), fluid outside the box or the density bounds is removed first
+        (:func:`classify_particles`), and :attr:`removed` says how much: (count outside the box,
+        count out of the density bounds, mass [kg/m in 2D])."""
         if self._problem.size < particles.capacity:
             self._problem = np.zeros(particles.capacity, dtype=np.int8)
         n = particles.n
-        bad = classify_particles(particles.pos, particles.vel, particles.rho, particles.kind, n,
-                                 self.lo, self.hi, self.rho_lo, self.rho_hi, self._problem)
+        bad, n_out, n_rho, mass = classify_particles(particles.pos, particles.vel, particles.rho, particles.kind,
+                                                     particles.mass, n, self.lo, self.hi, self.rho_lo, self.rho_hi,
+                                                     remove, self._problem)
+        self.removed = (int(n_out), int(n_rho), float(mass))
         if bad == 0:
             return None
         codes = self._problem[:n]

@@ -16,8 +16,7 @@ PHASES = (
     ("time_step", "time-step limits (max |a|, max viscous term)"),
     ("update", "predictor and corrector updates"),
     ("open_boundaries_update", "open boundaries: buffer ↔ fluid bookkeeping"),
-    ("domain_exit", "removal of fluid outside the domain (domain.on_exit = \"remove\")"),
-    ("health", "health check: NaN, density bounds, domain"),
+    ("health", "health check: NaN, density bounds, domain; with domain.on_exit = \"remove\" the removal too"),
     ("output", "frames, gauges, mass balance"),
     ("progress", "progress bar"),
 )

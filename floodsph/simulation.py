@@ -249,14 +249,13 @@ class Simulation:
                 s.particles_max = max(s.particles_max, n)
                 s.dt_min_s = min(s.dt_min_s, dt)
                 s.dt_max_s = max(s.dt_max_s, dt)
+                with timer.phase("health"):
+                    problem = self.health.check(self.particles, t_new, s.steps, remove=self.remove_leavers)
                 if self.remove_leavers:
-                    with timer.phase("domain_exit"):
-                        n_out, n_rho, mass = self.health.remove_leavers(self.particles)
+                    n_out, n_rho, mass = self.health.removed
                     self.particles_left_domain += n_out
                     self.particles_density_out += n_rho
                     self.mass_removed_kg += mass
-                with timer.phase("health"):
-                    problem = self.health.check(self.particles, t_new, s.steps)
                 if problem is not None:
                     s.status = "unstable"
                     s.message = str(problem)

@@ -70,15 +70,22 @@ def test_resumed_spill_keeps_the_mass_that_left_before_the_stop(tmp_path):
 
 
 def test_remove_takes_fluid_outside_the_box_or_the_density_bounds_and_leaves_the_rest():
-    from floodsph.diagnostics import remove_outside
+    from floodsph.diagnostics import PROBLEM_NAN, PROBLEM_NONE, PROBLEM_OUTSIDE, classify_particles
     from floodsph.particles import KIND_DEAD, KIND_FLUID, KIND_WALL
 
-    pos = np.array([[0.5, 0.5], [1.5, 0.5], [0.5, 0.5], [0.5, 0.5], [0.5, 0.5], [-0.2, 0.5], [0.5, np.nan]])
-    rho = np.array([1000.0, 1000.0, 400.0, 1600.0, np.nan, 1000.0, 1000.0])
-    kind = np.array([KIND_FLUID] * 5 + [KIND_WALL, KIND_FLUID], dtype=np.int8)
-    mass = np.arange(1.0, 8.0)
-    n_out, n_rho, removed = remove_outside(pos, rho, kind, mass, 7, np.zeros(2), np.ones(2), 500.0, 1500.0)
-    assert (n_out, n_rho) == (1, 2) and removed == pytest.approx(2.0 + 3.0 + 4.0)
-    # removed: outside the box (1), too light (2), too dense (3); kept: healthy (0), NaN density (4, for the
-    # health check to stop on), a wall (5), a NaN position (6)
-    assert list(kind) == [KIND_FLUID, KIND_DEAD, KIND_DEAD, KIND_DEAD, KIND_FLUID, KIND_WALL, KIND_FLUID]
+    pos = np.array([[0.5, 0.5], [1.5, 0.5], [0.5, 0.5], [0.5, 0.5], [0.5, 0.5], [-0.2, 0.5], [0.5, np.nan],
+                    [1.5, 0.5]])
+    rho = np.array([1000.0, 1000.0, 400.0, 1600.0, np.nan, 1000.0, 1000.0, 400.0])
+    kind = np.array([KIND_FLUID] * 5 + [KIND_WALL] + [KIND_FLUID] * 2, dtype=np.int8)
+    mass = np.arange(1.0, 9.0)
+    problem = np.zeros(8, dtype=np.int8)
+    args = (np.zeros(2), np.ones(2), 500.0, 1500.0)
+    kept = kind.copy()
+    bad, n_out, n_rho, removed = classify_particles(pos, np.zeros_like(pos), rho, kept, mass, 8, *args, False, problem)
+    assert (bad, n_out, n_rho, removed) == (7, 0, 0, 0.0) and np.array_equal(kept, kind)  # "stop": nothing removed
+    bad, n_out, n_rho, removed = classify_particles(pos, np.zeros_like(pos), rho, kind, mass, 8, *args, True, problem)
+    # removed: outside the box (1), too light (2), too dense (3), outside and too light (7, booked as outside);
+    # kept and failing: NaN density (4), a wall outside the box (5), a NaN position (6); healthy: 0
+    assert (n_out, n_rho) == (2, 2) and removed == pytest.approx(2.0 + 3.0 + 4.0 + 8.0)
+    assert list(kind) == [KIND_FLUID, KIND_DEAD, KIND_DEAD, KIND_DEAD, KIND_FLUID, KIND_WALL, KIND_FLUID, KIND_DEAD]
+    assert bad == 3 and list(problem) == [PROBLEM_NONE] * 4 + [PROBLEM_NAN, PROBLEM_OUTSIDE, PROBLEM_NAN, PROBLEM_NONE]
