@@ -1,0 +1,1 @@
+"""Coupling with a sewer network (issue 15): the SWMM model the manholes exchange water with."""
