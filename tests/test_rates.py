@@ -9,7 +9,7 @@ from floodsph.particles import KIND_FLUID, KIND_WALL
 from floodsph.physics.constants import PhysicsConstants, smoothing_length
 from floodsph.physics.kernels import kernel_normalisation
 
-from particle_blocks import evaluate_rates, random_block
+from particle_blocks import evaluate_rates, random_block, random_block_3d
 
 
 def _brute_rates(ps, c):
@@ -128,3 +128,17 @@ def test_symmetric_loop_gives_the_same_rates_for_any_chunking(chunks):
     assert np.allclose(got.acc[:n], ref.acc[:n], rtol=1e-12, atol=1e-12 * np.abs(ref.acc[:n]).max())
     assert np.allclose(got.drho[:n], ref.drho[:n], rtol=1e-12, atol=1e-12 * np.abs(ref.drho[:n]).max())
     assert np.array_equal(got.visc_max[:n], ref.visc_max[:n])
+
+
+@pytest.mark.parametrize("chunks", [1, 5, 40, 1000])
+def test_symmetric_loop_in_3d_gives_the_gather_rates_for_any_chunking(chunks):
+    """In 3D a chunk's window must reach a whole layer of cells further (c + nx·n1 + nx + 1)."""
+    dx = 0.01
+    c = PhysicsConstants(dim=3, dx=dx, h=smoothing_length(dx, 3, 1.0), rho0=1000.0, gamma=7.0, c0=15.0,
+                         alpha=0.1, gravity=(0.0, 0.0, -9.81), density_diffusion="fourtakas", delta=0.1)
+    ref = evaluate_rates(random_block_3d(seed=2, dx=dx), c, "gather")
+    ps = random_block_3d(seed=2, dx=dx)
+    got = evaluate_rates(ps, c, "symmetric", chunks=chunks)
+    n = ps.n
+    assert np.allclose(got.acc[:n], ref.acc[:n], rtol=1e-12, atol=1e-12 * np.abs(ref.acc[:n]).max())
+    assert np.allclose(got.drho[:n], ref.drho[:n], rtol=1e-12, atol=1e-12 * np.abs(ref.drho[:n]).max())
