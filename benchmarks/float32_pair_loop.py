@@ -28,7 +28,7 @@ import numpy as np
 from floodsph.bench import _step, scaled_case
 from floodsph.physics.pair_terms import PairConstants
 from floodsph.physics.rhs import RateOutput, RateState, particle_state
-from floodsph.physics.rhs_symmetric import chunk_windows, particle_rates_symmetric
+from floodsph.physics.rhs_symmetric import particle_rates_symmetric
 from floodsph.simulation import Simulation
 
 
@@ -50,10 +50,9 @@ def main(argv=None) -> int:
     tau = np.zeros((0, 3))
     cells = sim.cell_list.as_tuple()
     threads = numba.get_num_threads()
-    n_chunks = 1 if threads == 1 else threads * 8
-    window = np.zeros((n_chunks + 1, 3), dtype=np.int64)
-    rows = chunk_windows(n, n_chunks, sim.cell_list.cell_of, cells.cell_start, cells.nx, cells.n1, cells.n2, window)
-    counter = np.array([0, 0, threads], dtype=np.int64)
+    rows = rates.fill_chunk_table(n, threads, sim.cell_list)  # the chunks a run would use
+    window = rates.chunk_table
+    counter = np.zeros(2, dtype=np.int64)
 
     def variant(dtype):
         cast = (lambda a: a.astype(dtype)) if dtype != np.float64 else (lambda a: a)
@@ -68,13 +67,13 @@ def main(argv=None) -> int:
 
     runs = {"float64": variant(np.float64), "float32": variant(np.float32)}
     for state, consts, gravity, out, part in runs.values():  # compile, not timed
-        particle_rates_symmetric(state, n, sim.cell_list.cell_of, cells, consts, gravity, out, window, part, counter)
+        particle_rates_symmetric(state, n, sim.cell_list.cell_of, cells, consts, gravity, out, window, part, counter, threads)
     elapsed = dict.fromkeys(runs, 0.0)
     for _ in range(args.evaluations):
         for name, (state, consts, gravity, out, part) in runs.items():
             t0 = time.perf_counter()
             particle_rates_symmetric(state, n, sim.cell_list.cell_of, cells, consts, gravity, out, window, part,
-                                     counter)
+                                     counter, threads)
             elapsed[name] += time.perf_counter() - t0
     (_, _, _, o64, _), (_, _, _, o32, _) = runs["float64"], runs["float32"]
     acc_err = np.abs(o32.acc[:n] - o64.acc[:n]).max() / np.abs(o64.acc[:n]).max()

@@ -87,7 +87,7 @@ class SewerNetwork:
             return {}
         sim, self._sim = self._sim, None
         try:
-            books = self.books(sim)
+            books = self.books()
             sim._model.swmm_end()
             books["flow_routing_error_pct"] = float(sim.flow_routing_error)
             sim.report()
@@ -140,12 +140,11 @@ class SewerNetwork:
         self.steps += 1
         return t
 
-    def books(self, sim=None) -> dict:
+    def books(self) -> dict:
         """Per node: the volumes booked here and SWMM's own lateral inflow volume (its ``generated``
         inflows and any it has itself), [m³]."""
         nodes = {}
-        for i, node in zip(self.node_ids, self._nodes):
-            k = self.node_ids.index(i)
+        for k, (i, node) in enumerate(zip(self.node_ids, self._nodes)):
             nodes[i] = {"volume_to_street_m3": float(self.volume_up_m3[k]),
                         "volume_from_street_m3": float(self.volume_down_m3[k]),
                         "swmm_lateral_inflow_m3": float(node.statistics["lateral_infow_vol"])}

@@ -66,8 +66,9 @@ class RateEvaluator:
             raise ValueError(f"chunks must be at least 1, got {chunks}")
         self.chunks = chunks
         self._partial = np.zeros((0, 0))
-        self._window = np.zeros((0, 3), dtype=np.int64)
-        self._counter = np.zeros(3, dtype=np.int64)  # chunk claims of the two passes, threads
+        #: the symmetric loop's chunk table (rhs_symmetric.chunk_windows), filled by :meth:`fill_chunk_table`
+        self.chunk_table = np.zeros((0, 3), dtype=np.int64)
+        self._counter = np.zeros(2, dtype=np.int64)  # chunk claims of the two passes
         c = constants
         self.constants = c
         self.kern = kernel_tuple(c.dim, c.h)
@@ -100,23 +101,22 @@ class RateEvaluator:
                 particle_rates(state, n, cells, self.pair_constants, self.gravity, out)
                 return
             threads = numba.get_num_threads()
-            rows = self._chunk_windows(n, threads, cell_list, cells)
+            rows = self.fill_chunk_table(n, threads, cell_list)
             if self._partial.shape[0] < rows or self._partial.shape[1] != c.dim + 3:
                 # one row per particle slot, or the windows with headroom (n grows with inflow)
                 size = particles.capacity if rows <= particles.capacity else rows + rows // 4
                 self._partial = np.zeros((size, c.dim + 3))
-            self._counter[2] = threads
             particle_rates_symmetric(state, n, cell_list.cell_of, cells, self.pair_constants, self.gravity, out,
-                                     self._window, self._partial, self._counter)
+                                     self.chunk_table, self._partial, self._counter, threads)
 
-    def _chunk_windows(self, n, threads, cell_list, cells) -> int:
-        """Fill the chunk table of the symmetric loop (rhs_symmetric.chunk_windows); its total rows."""
+    def fill_chunk_table(self, n, threads, cell_list) -> int:
+        """Fill :attr:`chunk_table` for ``n`` sorted particles on ``threads`` threads; its total rows."""
+        nx, n1, n2 = cell_list.grid.shape
         n_chunks = self.chunks or (1 if threads == 1 else threads * CHUNKS_PER_THREAD)
         while True:
-            if self._window.shape[0] != n_chunks + 1:
-                self._window = np.zeros((n_chunks + 1, 3), dtype=np.int64)
-            rows = chunk_windows(n, n_chunks, cell_list.cell_of, cells.cell_start, cells.nx, cells.n1, cells.n2,
-                                 self._window)
+            if self.chunk_table.shape[0] != n_chunks + 1:
+                self.chunk_table = np.zeros((n_chunks + 1, 3), dtype=np.int64)
+            rows = chunk_windows(n, n_chunks, cell_list.cell_of, cell_list.cell_start, nx, n1, n2, self.chunk_table)
             if self.chunks or n_chunks <= threads or rows <= WINDOW_ROWS_MAX * n:
                 return rows
             n_chunks = max(threads, n_chunks // 2)

@@ -146,21 +146,22 @@ def chunk_windows(n, n_chunks, cell_of, cell_start, nx, n1, n2, window):
 
 
 @njit(cache=True)
-def particle_rates_symmetric(state, n, cell_of, cells, consts, gravity, out, window, partial, counter):
+def particle_rates_symmetric(state, n, cell_of, cells, consts, gravity, out, window, partial, counter, workers):
     """Same outputs as :func:`floodsph.physics.rhs.particle_rates`, each pair computed once.
 
     ``state`` a RateState, ``cells`` the CellArrays of the sort, ``consts`` PairConstants, ``gravity``
     the tuple g [m/s²], ``out`` a RateOutput; ``cell_of[a]`` is the cell particle a was binned in;
     ``window`` the chunk table of :func:`chunk_windows` and ``partial`` a work array of at least its
     total rows × (dim + 3), holding each chunk's [acc…, dρ/dt, δ-SPH sum, visc max]; ``counter`` an
-    int64 array [pair-pass claims, sum-pass claims, threads]: the threads claim the chunks from its
-    first two entries (floodsph.threads); the third is how many threads take part.
+    int64 array of 2 from which the threads claim the chunks of the two passes (floodsph.threads);
+    ``workers`` how many threads take part (numba.get_num_threads(), passed in: read inside a cached
+    kernel it would stop the cache).
     """
     pos, vel, rho, mass, kind, prr, sound, tau, vol = state
     cell_start, _, _, nx, n1, n2 = cells
     acc, drho, visc_max = out
     _particle_rates_symmetric(pos, vel, rho, mass, kind, prr, sound, tau, vol, n, cell_of, cell_start, nx, n1, n2,
-                              consts, gravity, acc, drho, visc_max, window, partial, counter)
+                              consts, gravity, acc, drho, visc_max, window, partial, counter, workers)
 
 
 @njit(inline="always", cache=True)
@@ -232,10 +233,10 @@ def _chunk_sum(t, kind, ddt_coef, gravity, dim, window, part, acc, drho, visc_ma
 # arrays one by one, not in tuples: see the note above rhs._particle_rates (Numba parfors and tuples)
 @njit(parallel=True, fastmath=True, cache=True)
 def _particle_rates_symmetric(pos, vel, rho, mass, kind, prr, sound, tau, vol, n, cell_of, cell_start, nx, n1, n2,
-                              consts, gravity, acc, drho, visc_max, window, part, counter):
+                              consts, gravity, acc, drho, visc_max, window, part, counter, workers):
     dim = len(gravity)
     n_chunks = window.shape[0] - 1
-    workers = min(counter[2], n_chunks)
+    workers = min(workers, n_chunks)
     counter[0] = 0
     counter[1] = 0
     # each worker claims chunks until none is left (floodsph.threads): pairs, then sums
