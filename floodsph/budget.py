@@ -172,8 +172,9 @@ def estimate_budget(cfg: CaseConfig, threads: int | None = None) -> Budget:
         if (out.hdf5 or out.vtk) else 0
     frame_bytes = frame_bytes_per_particle(cfg.dim, out.hdf5, out.vtk) * n
     dt = consistency.time_step_estimate(cfg)
+    steps = cfg.time.t_end / dt if dt > 0 else math.inf  # a Δt that underflows (time.cfl ≈ 1e-320) never ends
     return Budget(fluid, wall, buffer, capacity, bpp, memory, frames, frame_bytes, frames * frame_bytes, dt,
-                  cfg.time.t_end, cfg.time.t_end / dt)
+                  cfg.time.t_end, steps)
 
 
 def check_budget(budget: Budget, limits: BudgetLimits) -> list[str]:

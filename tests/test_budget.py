@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 
 import pytest
@@ -122,3 +123,13 @@ def test_resume_is_refused_over_budget_before_building(tmp_path, monkeypatch):
         runner.resume_run(tmp_path, log=lambda line: None)
     with pytest.raises(BudgetExceeded, match="--max-steps"):
         runner.resume_run(tmp_path, log=lambda line: None, limits=BudgetLimits(1e9, 1e9, 10**9, 10.0))
+
+
+def test_a_time_step_that_underflows_is_an_endless_run_refused_by_the_budget_not_a_crash():
+    """time.cfl = 5e-324 passes the schema (> 0) but Δt ≈ cfl·h/c0 underflows to 0 (found by
+    test_cli_properties): the budget counts infinite steps and refuses the run with its message."""
+    cfg = load_case_config("hydrostatic", overrides=["time.cfl=5e-324"])
+    b = estimate_budget(cfg)
+    assert b.dt_s == 0.0 and b.steps == math.inf
+    problems = check_budget(b, BudgetLimits())
+    assert len(problems) == 1 and problems[0].startswith("steps: ≈ inf time steps") and "--max-steps inf" in problems[0]
