@@ -71,6 +71,7 @@ def _run_reporting(start, bad_input: tuple[type[Exception], ...] = ()) -> int:
 
 
 def _cmd_run(args) -> int:
+    from .coupling.swmm import SewerNetworkError
     from .output.run_folder import RunFolderError
     from .runner import run_case
 
@@ -78,15 +79,16 @@ def _cmd_run(args) -> int:
                                            overrides=args.set or (), progress=not args.no_progress,
                                            overwrite=args.overwrite, limits=_limits(args), log=log_line,
                                            profile=args.profile),
-                          bad_input=(RunFolderError,))
+                          bad_input=(RunFolderError, SewerNetworkError))
 
 
 def _cmd_resume(args) -> int:
+    from .coupling.swmm import SewerNetworkError
     from .runner import resume_run
 
     return _run_reporting(lambda: resume_run(args.run_dir, t_end=args.t_end, progress=not args.no_progress,
                                              limits=_limits(args), log=log_line, profile=args.profile),
-                          bad_input=(ValueError,))
+                          bad_input=(ValueError, SewerNetworkError))
 
 
 def _add_budget_flags(parser: argparse.ArgumentParser) -> None:

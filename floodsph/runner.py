@@ -10,14 +10,17 @@ import numpy as np
 from .budget import BudgetLimits, enforce_budget
 from .case.build import Case, build_case
 from .config.load import config_to_toml, load_case_config, resolve_case_source
+from .coupling.swmm import OUTPUT_NAME, REPORT_NAME, SewerNetworkError
 from .diagnostics import likely_causes
 from .interrupt import stop_on_signals
 from .output.atomic import atomic_write_text, recorded
+from .output.exchange import EXCHANGE_NAME, EXCHANGE_PNG, plot_exchange, read_exchange_csv, write_exchange_csv
 from .output.gauges import GaugeRecorder, read_gauge_csv
 from .output.mass_balance import MassBalanceRecorder
 from .output.reader import particles_from_frame, read_frame, scan_frames
 from .output.run_folder import (
     CONFIG_NAME,
+    COUPLING_PRODUCTS,
     MASS_BALANCE_NAME,
     SUMMARY_NAME,
     RunFolderError,
@@ -72,14 +75,33 @@ def run_case(source, out: Path | None = None, dx: float | None = None, t_end: fl
     """
     cfg = load_case_config(source, overrides=overrides, dx=dx, t_end=t_end)
     enforce_budget(cfg, limits, log)
+    _check_coupling(cfg)
     run_dir = Path(out) if out is not None else default_run_dir(cfg.case.name)
     plan = check_run_folder(run_dir, planned_products(cfg), case_file=resolve_case_source(source),
                             overwrite=overwrite)
     case = build_case(cfg)
     manifest = plan.prepare(cfg.case.name)
-    manifest.write_text(run_dir / CONFIG_NAME, config_to_toml(cfg))
+    saved = cfg
+    if cfg.coupling is not None:  # the run folder keeps the network it ran; its config.toml points at the copy
+        network_copy = run_dir / COUPLING_PRODUCTS[0]
+        manifest.write_text(network_copy, Path(cfg.coupling.swmm).read_text(encoding="utf-8", errors="replace"))
+        saved = cfg.model_copy(deep=True)
+        saved.coupling.swmm = network_copy.name
+    manifest.write_text(run_dir / CONFIG_NAME, config_to_toml(saved))
     log(f"floodsph: case '{cfg.case.name}' → {run_dir}")
     return _run(case, run_dir, progress, log, manifest=manifest, profile=profile)
+
+
+def _check_coupling(cfg) -> None:
+    """Open the SWMM model of a coupled case and check it against the case (before any compute)."""
+    if cfg.coupling is None:
+        return
+    import tempfile
+
+    from .coupling.coupler import check_network
+
+    with tempfile.TemporaryDirectory(prefix="floodsph-swmm-check-") as scratch:
+        check_network(cfg, scratch)
 
 
 def resume_run(run_dir: Path, t_end: float | None = None, progress: bool = True, log=print,
@@ -119,6 +141,7 @@ def resume_run(run_dir: Path, t_end: float | None = None, progress: bool = True,
         raise ValueError(f"{run_dir} already reached t_end = {cfg.time.t_end:g} s (last frame at {time:g} s); "
                          "pass a later --t-end to go further")
     enforce_budget(cfg, limits, log)
+    _check_coupling(cfg)
     case = build_case(cfg)
     frame = read_frame(path)
     if abs(float(frame.get("dx", case.constants.dx)) - case.constants.dx) > 1e-12:
@@ -176,7 +199,20 @@ def _run(case: Case, run_dir: Path, progress: bool, log, resume=None, manifest=N
                                threshold=cfg.output.surface_threshold, resume=resuming, manifest=manifest)
         callbacks.append(lambda index, time, particles: gauges.record(time, particles))
     bar = ProgressBar(cfg.time.t_end, label=cfg.case.name, enabled=progress)
-    sim = Simulation(case, on_frame=callbacks, progress=bar, log=log, profile=profile)
+    coupler = None
+    if cfg.coupling is not None:
+        from .coupling.coupler import SewerCoupler
+
+        replay = []
+        if resuming:
+            exchange_csv = run_dir / EXCHANGE_NAME
+            if not exchange_csv.is_file():
+                raise RunFolderError(f"{exchange_csv} is missing: the sewer network cannot be replayed to the resume "
+                                     "time")
+            replay = [r for r in read_exchange_csv(exchange_csv) if r["time_s"] <= resume[1] * (1 + 1e-12) + 1e-12]
+        coupler = SewerCoupler(case, run_dir, replay=replay, log=log)
+        callbacks.append(lambda index, time, particles: write_exchange_csv(run_dir, coupler.rows))
+    sim = Simulation(case, on_frame=callbacks, progress=bar, log=log, profile=profile, coupler=coupler)
     if resuming:
         index, time, balance = resume
         sim.resume_at(time, index, balance["initial"], balance["in"], balance["out"], balance["left"])
@@ -185,7 +221,14 @@ def _run(case: Case, run_dir: Path, progress: bool, log, resume=None, manifest=N
         sim.on_frame = [manifest.batched(sim.on_frame, lambda index: frame_products(cfg, index))]
     try:
         with stop_on_signals(sim.request_stop):
-            sim.run()
+            if coupler is None:
+                sim.run()
+            else:
+                with recorded(manifest, run_dir / REPORT_NAME, run_dir / OUTPUT_NAME):
+                    try:
+                        sim.run()
+                    finally:
+                        _finish_coupling(coupler, run_dir, manifest, log)
     except SimulationUnstable as exc:
         _finish_unstable(sim, run_dir, exc, manifest)
         raise
@@ -197,6 +240,10 @@ def _run(case: Case, run_dir: Path, progress: bool, log, resume=None, manifest=N
         sim.stats.status, sim.stats.message = "interrupted", f"stopped at once at t = {sim.time:.6g} s"
         _best_effort_summary(sim, run_dir, manifest)
         raise RunInterrupted(run_dir, sim.time, sim.stats.steps, "stopped at once", frame_saved=False) from None
+    except SewerNetworkError as exc:  # SWMM refused a step: the frames so far are kept
+        sim.stats.status, sim.stats.message = "failed", f"the sewer network failed: {exc}"
+        _best_effort_summary(sim, run_dir, manifest)
+        raise
     except OSError as exc:
         sim.stats.status = "failed"
         sim.stats.message = f"cannot write {exc.filename or run_dir}: {exc.strerror or exc}"
@@ -221,6 +268,27 @@ def _run(case: Case, run_dir: Path, progress: bool, log, resume=None, manifest=N
             f"the domain and {summary['particles_density_out']} whose density left [0.5, 1.5] ρ0, "
             f"{summary['mass_removed_kg']:.6g} kg/m in all (mass_balance.csv)")
     return summary, run_dir
+
+
+def _finish_coupling(coupler, run_dir: Path, manifest, log) -> None:
+    """End SWMM (its books and report), write exchange.csv and exchange.png, log the books."""
+    try:
+        coupler.close()
+    except Exception as exc:  # the run's own outcome (and its frames) matter more than SWMM's report
+        log(f"  warning: closing the SWMM model failed: {exc}")
+    write_exchange_csv(run_dir, coupler.rows, manifest)
+    try:
+        plot_exchange(coupler.rows, run_dir / EXCHANGE_PNG, {m.node: m.crest for m in coupler.manholes}, manifest)
+    except Exception as exc:  # a figure must not cost the run
+        log(f"  warning: could not draw {EXCHANGE_PNG}: {exc}")
+    for node, e in coupler.summary()["nodes"].items():
+        books = (f"; SWMM booked {-e['swmm_lateral_inflow_m3']:.6g} m³ net up (books differ by "
+                 f"{e['books_difference_pct']:.3g} %)" if "books_difference_pct" in e else "")
+        log(f"  manhole {node}: {e['volume_to_street_m3']:.6g} m³ up into the street, {e['volume_to_sewer_m3']:.6g} m³ "
+            f"down into the sewer{books}")
+    if "flow_routing_error_pct" in coupler.books:
+        log(f"  SWMM flow-routing continuity error {coupler.books['flow_routing_error_pct']:.3g} %; coupling "
+            f"{coupler.time_s:.3g} s of wall time ({EXCHANGE_NAME}, {EXCHANGE_PNG})")
 
 
 def resume_command(run_dir: Path) -> str:

@@ -69,10 +69,12 @@ class Simulation:
     including t = 0; ``progress`` is an object with ``update(dt, t, steps)`` and ``close()``.
     ``pair_loop`` selects the RateEvaluator's pair loop ("symmetric" or the "gather" reference).
     ``profile``: time every phase of the step (floodsph.profiling); the summary then has a "profile" entry.
+    ``coupler``: an exchange with a sewer network (floodsph.coupling.coupler.SewerCoupler) that the time
+    loop steps to exactly and calls at each of its exchange times; a stop request then waits for one.
     """
 
     def __init__(self, case, on_frame=(), progress=None, log=None, extrapolator=None, pair_loop: str = "symmetric",
-                 profile: bool = False):
+                 profile: bool = False, coupler=None):
         self.case = case
         self.log = log or (lambda message: None)
         self.constants = case.constants
@@ -107,6 +109,7 @@ class Simulation:
         self.mass_removed_kg = 0.0  #: fluid mass removed by domain.on_exit = "remove" [kg/m in 2D]
         self.particles_left_domain = 0  #: of those, outside the box
         self.particles_density_out = 0  #: of those, out of the density bounds (spray)
+        self.coupler = coupler
         zones = getattr(case, "zones", [])
         self.open_bc = None
         self._spawn_bound = 0
@@ -214,7 +217,7 @@ class Simulation:
         """Per-zone cumulative mass in/out [kg/m in 2D]."""
         if self.open_bc is None:
             return []
-        return [{"name": z.name, "kind": "inlet" if z.is_inlet else "outlet",
+        return [{"name": z.name, "kind": z.kind,
                  "mass_in_kg": float(self.open_bc.mass_in[i]), "mass_out_kg": float(self.open_bc.mass_out[i])}
                 for i, z in enumerate(self.open_bc.zones)]
 
@@ -228,6 +231,9 @@ class Simulation:
         """
         s = self.stats
         self.cell_list.sort(self.particles, self.scratch)
+        coupler = self.coupler
+        if coupler is not None:
+            coupler.begin(self)
         self._emit_frame()
         s.output_time_s = 0.0  # count only output written inside the time loop
         loop_start = _time.perf_counter()
@@ -235,6 +241,8 @@ class Simulation:
         try:
             while not self.schedule.done:
                 t_next = self.schedule.next_time()
+                if coupler is not None:
+                    t_next = min(t_next, coupler.next_time())
                 t_step = _time.perf_counter()
                 n = self.particles.n
                 dt = self.step(t_next - self.time)
@@ -265,6 +273,9 @@ class Simulation:
                     raise SimulationUnstable(problem)
                 self.time = t_new
                 s.t_reached_s = t_new
+                if coupler is not None and coupler.reached(t_new):
+                    with timer.phase("coupling"):
+                        coupler.sync(self)
                 if self.schedule.reached(t_new):
                     with timer.phase("output"):
                         self._emit_frame()
@@ -274,7 +285,8 @@ class Simulation:
                 if s.steps == 1:  # the profile leaves out the first step: it carries the JIT compile / cache load
                     self.timer.reset()
                     self._profile_t0 = _time.perf_counter()
-                if self.stop_reason is not None and not self.schedule.done:
+                if (self.stop_reason is not None and not self.schedule.done
+                        and (coupler is None or coupler.at_sync(self.time))):
                     self._stop_here()
             s.status = "completed"
         finally:
@@ -337,5 +349,6 @@ class Simulation:
                           "speed_max_time_s": self.speed_max_time_s, "mach_max": self.speed_max_ms / c.c0},
             **({"profile": self.timer.report(self._profile_s, max(s.steps - 1, 0), steady_steps)}
                if self.timer.enabled else {}),
+            **({"coupling": self.coupler.summary(s.loop_time_s, s.steps)} if self.coupler is not None else {}),
             **s.extra,
         }

@@ -102,7 +102,12 @@ def test_dumped_case_is_the_shipped_file_and_loads_to_the_same_config(tmp_path, 
     assert target.read_bytes() == shipped.read_bytes()  # verbatim: every comment is kept
     assert any(line.lstrip().startswith("#") for line in target.read_text(encoding="utf-8").splitlines())
     assert str(target) in out
-    assert load_case_config(target) == load_case_config(name)
+    dumped, builtin = load_case_config(target), load_case_config(name)
+    if builtin.coupling is not None:  # a coupled case's network is written beside it, under its own name
+        assert Path(dumped.coupling.swmm).parent == target.parent.resolve()
+        assert Path(dumped.coupling.swmm).read_bytes() == Path(builtin.coupling.swmm).read_bytes()
+        dumped.coupling.swmm = builtin.coupling.swmm
+    assert dumped == builtin
 
 
 def test_dump_without_file_prints_the_shipped_file(tmp_path, monkeypatch):

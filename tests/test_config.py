@@ -113,7 +113,7 @@ def test_config_written_to_toml_loads_back_to_the_same_config(tmp_path):
             wall["layers"] = cfg.wall_layers(j)
         for i, zone in enumerate(expected["open_boundary"]):  # and the zones' layers and inlet tracers
             zone["layers"] = cfg.zone_layers(i)
-            if zone["kind"] == "inlet":
+            if zone["kind"] != "outlet":
                 zone["tracer"] = cfg.zone_tracer(i)
         assert back.model_dump() == expected and config_to_toml(back) == config_to_toml(cfg)
     cfg = load_case_config(tmp_path / "dambreak-dry.toml")
@@ -130,7 +130,7 @@ def test_a_segment_normal_is_normalised_and_must_be_perpendicular(base):
 @pytest.mark.parametrize(
     "overrides, expected",
     [
-        (["colour=1"], "colour: unknown field (allowed: case, domain, fluid"),
+        (["colour=1"], "colour: unknown field (allowed: case, coupling, domain, fluid"),
         (["physics.alfa=0.1"], "physics.alfa: unknown field (allowed: alpha, c0,"),
         (["fluid.0.colour=1"], "fluid[0].colour: unknown field (allowed:"),
         (["physics.alpha=abc"], "physics.alpha: expected a number, got 'abc'"),

@@ -335,7 +335,7 @@ def test_openings_in_a_closed_top_and_a_side_remove_only_their_band():
     ({"kind": "outlet", "tracer": 3, "density": {"mode": "imposed"}}, "open_boundary[0].tracer", ("inlets only",)),
     ({"tracer": 0}, "open_boundary[0].tracer", ("must be >= 1",)),
     ({"tracer": 40000}, "open_boundary[0].tracer", ("must be <= 32767",)),
-    ({"kind": "source"}, "open_boundary[0].kind", ("expected 'inlet' or 'outlet'",)),
+    ({"kind": "source"}, "open_boundary[0].kind", ("expected 'inlet', 'outlet' or 'manhole'",)),
     ({"colour": 1}, "open_boundary[0].colour", ("unknown field",)),
     ({"velocity": {"mode": "extrapolated", "value": [0, 1]}}, "open_boundary[0].velocity.value",
      ("unknown field",)),

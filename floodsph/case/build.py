@@ -178,11 +178,11 @@ def resolve_zone(cfg: CaseConfig, i: int, B: float, wave_speed: float = 0.0) -> 
         dmode = DENSITY_EXTRAPOLATED
     feedback = (o.kind == "outlet" and vmode == VELOCITY_EXTRAPOLATED and dmode != DENSITY_EXTRAPOLATED
                 and getattr(o.velocity, "pressure_feedback", None) is not False)
-    return OpenBoundaryZone(index=i, name=o.name, is_inlet=o.kind == "inlet", origin=origin, tangent=tangent,
+    return OpenBoundaryZone(index=i, name=o.name, is_inlet=o.kind != "outlet", origin=origin, tangent=tangent,
                             normal=normal, length=length, layers=layers, width=width, tracer=cfg.zone_tracer(i),
                             velocity_mode=vmode, velocity_table=table, density_mode=dmode,
                             density_value=float(value), water_level=level,
-                            feedback_speed=float(wave_speed) if feedback else 0.0)
+                            feedback_speed=float(wave_speed) if feedback else 0.0, kind=o.kind)
 
 
 def _check(cfg: CaseConfig, fluids: list[np.ndarray], walls: list[np.ndarray],

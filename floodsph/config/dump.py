@@ -54,25 +54,60 @@ def check_dump_target(text: str, name: str) -> Path:
     return path
 
 
-def dump_builtin_case(name: str, target: str) -> Path:
-    """Write the built-in case ``name`` verbatim to the new file ``target`` (its missing folders
-    are created) and return its path.
+def companion_files(name: str) -> list[Path]:
+    """The shipped files the built-in case ``name`` names relative to itself (its SWMM network)."""
+    import tomllib
 
-    Every check happens before anything is written; the file is created exclusively, so a file that
-    appears meanwhile is not overwritten either.
-    """
-    text = builtin_case_text(name)
-    path = check_dump_target(target, name)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    source = builtin_cases()[name][0]
+    swmm = (tomllib.loads(source.read_text(encoding="utf-8")).get("coupling") or {}).get("swmm")
+    return [source.parent / swmm] if swmm and not Path(swmm).is_absolute() else []
+
+
+def _write_new(path: Path, data: bytes, target: str) -> None:
+    """Create ``path`` exclusively with ``data``; a half-written file (ours) is removed."""
     try:
-        f = open(path, "x", encoding="utf-8", newline="")
+        f = open(path, "xb")
     except FileExistsError:
         raise CaseDumpRefused(f"{target!r} already exists and floodsph never overwrites a file; "
                               f"choose another name, e.g. {str(free_name_beside(path))!r}") from None
     try:
         with f:
-            f.write(text)
+            f.write(data)
     except BaseException:
-        path.unlink(missing_ok=True)  # the half-written file is ours: leave nothing behind
+        path.unlink(missing_ok=True)
+        raise
+
+
+def dump_builtin_case(name: str, target: str) -> Path:
+    """Write the built-in case ``name`` verbatim to the new file ``target`` (its missing folders
+    are created), with the files it names beside it (a coupled case's SWMM network, under its own
+    name; one already there with the same content is kept), and return the case file's path.
+
+    Every check happens before anything is written; the files are created exclusively, so a file that
+    appears meanwhile is not overwritten either.
+    """
+    text = builtin_case_text(name)
+    path = check_dump_target(target, name)
+    companions = []
+    for src in companion_files(name):
+        dst = path.parent / src.name
+        data = src.read_bytes()
+        if os.path.lexists(dst):
+            if dst.is_file() and dst.read_bytes() == data:
+                continue
+            raise CaseDumpRefused(f"the case needs its network {src.name!r} beside it, but {str(dst)!r} already "
+                                  "exists with other content and floodsph never overwrites a file; dump the case "
+                                  "into another folder")
+        companions.append((dst, data))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    written = []
+    try:
+        for dst, data in companions:
+            _write_new(dst, data, str(dst))
+            written.append(dst)
+        _write_new(path, text.encode("utf-8"), target)
+    except BaseException:
+        for dst in written:
+            dst.unlink(missing_ok=True)
         raise
     return path

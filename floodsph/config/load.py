@@ -240,7 +240,15 @@ def load_case_config(
             tsec["output_interval"] = min(tsec["output_interval"], float(t_end))
         if isinstance(tsec.get("output_times"), list):
             tsec["output_times"] = [t for t in tsec["output_times"] if not isinstance(t, (int, float)) or t <= t_end]
-    return validate_config(data, source=str(path))
+    cfg = validate_config(data, source=str(path))
+    if cfg.coupling is not None:  # the network file is relative to the case file
+        network = Path(cfg.coupling.swmm).expanduser()
+        network = network if network.is_absolute() else path.parent / network
+        if not network.is_file():
+            raise CaseConfigError([("coupling.swmm", f"SWMM input file {str(network)!r} not found (the path is "
+                                    "relative to the case file)")]).with_source(str(path))
+        cfg.coupling.swmm = str(network.resolve())
+    return cfg
 
 
 def _toml_value(v: Any) -> str:
@@ -269,7 +277,7 @@ def config_to_toml(cfg: CaseConfig) -> str:
             del wall["openings"]
     for i, zone in enumerate(data.get("open_boundary", [])):  # resolved layers and inlet tracer, model order
         zone["layers"] = cfg.zone_layers(i)
-        if zone["kind"] == "inlet":
+        if zone["kind"] != "outlet":
             zone["tracer"] = cfg.zone_tracer(i)
         order = [k for k in type(cfg.open_boundary[i]).model_fields if k in zone]
         data["open_boundary"][i] = {k: zone[k] for k in order}

@@ -240,6 +240,9 @@ def _presence(path: str, field: FieldInfo, array: bool, discriminator: str | Non
                 f"sub-table `[{path}]` after the entry.")
     if field.is_required():
         return "Required section."
+    table = _table_models(field.annotation)
+    if table and any(f.is_required() for m in table[1] for f in m.model_fields.values()):
+        return "Optional section; when it is given, the fields marked required must be set."
     return "Optional section: every field has a default."
 
 

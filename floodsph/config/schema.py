@@ -469,16 +469,20 @@ DensityBC = Annotated[Union[DensityImposed, DensityHydrostatic, DensityPressure,
 
 
 class OpenBoundary(_Model):
-    """[[open_boundary]]: an inlet or outlet (after Tafuni et al. 2018; 2D): a segment with a buffer of
-    particle layers behind it, on the side opposite to ``normal``.
+    """[[open_boundary]]: an inlet, outlet or manhole (after Tafuni et al. 2018; 2D): a segment with a
+    buffer of particle layers behind it, on the side opposite to ``normal``.
 
     Buffer particles carry the imposed or extrapolated velocity and density; inlet particles
     become fluid (with the inlet's tracer) when they cross the segment, fluid entering an outlet
-    buffer leaves the run.
+    buffer leaves the run. A manhole is a two-way opening: its imposed velocity along ``normal``
+    is signed (> 0 water comes in as at an inlet, < 0 fluid entering the buffer leaves the run,
+    0 closed) and a [[coupling.manhole]] sets it at run time from the sewer network.
     """
 
     name: str = Field(pattern=GAUGE_NAME_PATTERN, description="Unique zone name (letters, digits, _ . + -).")
-    kind: Literal["inlet", "outlet"] = Field(description='"inlet" or "outlet".')
+    kind: Literal["inlet", "outlet", "manhole"] = Field(
+        description='"inlet", "outlet" or "manhole" (two-way: the sign of the imposed velocity along the '
+        'normal chooses the direction; set by [[coupling.manhole]] when coupled).')
     start: Vec = Field(description="First end point of the boundary segment in m.")
     end: Vec = Field(description="Second end point in m (≠ start).")
     normal: Vec = Field(description="Unit normal into the fluid, perpendicular to end − start (within 1e-6 "
@@ -489,7 +493,7 @@ class OpenBoundary(_Model):
     )
     tracer: int | None = Field(
         None, ge=1, le=32767, description="Tag (1–32767) of the particles entering through an inlet (default "
-        "1 + the inlet's index among the inlets); outlets tag nothing (0).",
+        "1 + the zone's index among the inlets and manholes); outlets tag nothing (0).",
     )
     velocity: VelocityBC | None = Field(
         None, description='Velocity condition, a table with mode "imposed" (value [m/s] or table [[t s, vx, vz]]), '
@@ -526,9 +530,14 @@ class OpenBoundary(_Model):
                              "(the feedback compares the fluid's pressure with the imposed one)"))
         if self.kind == "outlet" and self.tracer is not None:
             problems.append(("tracer", "outlets tag no particles: give a tracer to inlets only"))
+        if self.kind == "manhole" and self.velocity is not None and not isinstance(self.velocity, VelocityImposed):
+            problems.append(("velocity", f'a manhole takes mode "imposed" (a signed velocity, value or table), '
+                             f'not "{self.velocity.mode}"'))
         if problems:
             raise CaseConfigError(problems)
         self.normal = [c / ln for c in self.normal]
+        if self.velocity is None and self.kind == "manhole":  # closed until set (or coupled)
+            self.velocity = VelocityImposed(mode="imposed", value=[0.0] * len(self.start))
         if self.velocity is None:
             self.velocity = VelocityExtrapolated(mode="extrapolated")
         if self.density is None:
@@ -562,6 +571,74 @@ class OpenBoundary(_Model):
         return max((math.sqrt(sum(c * c for c in r[1:])) for r in rows), default=0.0)
 
 
+class CouplingManhole(_Model):
+    """[[coupling.manhole]]: one manhole joining a SWMM node to a ``kind = "manhole"`` [[open_boundary]]
+    of the street (METHOD.md, "Sewer ↔ street exchange through a manhole")."""
+
+    node: str = Field(min_length=1, description="SWMM node id (required): a junction, storage or outfall of the "
+                      ".inp file.")
+    opening: str = Field(min_length=1, description='Name of the [[open_boundary]] with kind = "manhole" that is the '
+                         "manhole's opening in the street bed (required); its segment is where the water comes "
+                         "out and goes back.")
+    diameter: float | None = Field(None, gt=0, description="Manhole diameter in m (> 0): area π D²/4 and perimeter "
+                                   "π D; or give area and perimeter.")
+    area: float | None = Field(None, gt=0, description="Manhole cross-section A in m² (> 0; with perimeter, "
+                               "instead of diameter).")
+    perimeter: float | None = Field(None, gt=0, description="Perimeter w of the opening in m (> 0; the weir "
+                                    "length; with area, instead of diameter).")
+    crest: float | None = Field(None, description="Crest elevation Z in floodsph's frame in m (the street level at "
+                                "the manhole; default: the height of the opening's segment). The node's rim "
+                                "(SWMM invert + maximum depth) is taken to lie at Z: sewer head in floodsph's "
+                                "frame = SWMM head − rim + Z.")
+    rim: float | None = Field(None, description="Elevation in SWMM's datum that lies at the crest, in m (default: "
+                              "the node's invert + maximum depth, its rim; give it for an outfall, whose SWMM depth "
+                              "is its link's).")
+    street_width: float = Field(gt=0, description="Out-of-plane width of the street in m (required, > 0): the 2D "
+                                "section is one metre of a street this wide, so a discharge Q [m³/s] is Q / "
+                                "street_width per metre of the section, spread uniformly over the opening.")
+    orifice: float = Field(0.167, gt=0, description="Orifice coefficient C_o (default 0.167, Rubinato et al. "
+                           "2017, Table 3).")
+    free_weir: float = Field(0.54, gt=0, description="Free-weir coefficient C_w (default 0.54).")
+    submerged_weir: float = Field(0.056, gt=0, description="Submerged-weir coefficient C_sw (default 0.056).")
+    transition_head: float = Field(1e-3, gt=0, description="Head band ε in m over which the free weir blends "
+                                   "into the submerged one (default 0.001).")
+
+    @model_validator(mode="after")
+    def _size(self) -> "CouplingManhole":
+        if self.diameter is not None and (self.area is not None or self.perimeter is not None):
+            raise CaseConfigError([("diameter", "give either diameter or area and perimeter, not both")])
+        if self.diameter is None and (self.area is None or self.perimeter is None):
+            missing = "area and perimeter" if self.area is None and self.perimeter is None else (
+                "area" if self.area is None else "perimeter")
+            raise CaseConfigError([("diameter", f"the manhole's size is missing: give diameter, or area and "
+                                    f"perimeter ({missing} missing)")])
+        return self
+
+    @property
+    def opening_area(self) -> float:
+        """Manhole cross-section A [m²]."""
+        return self.area if self.diameter is None else math.pi * self.diameter**2 / 4.0
+
+    @property
+    def opening_perimeter(self) -> float:
+        """Perimeter w of the opening [m]."""
+        return self.perimeter if self.diameter is None else math.pi * self.diameter
+
+
+class Coupling(_Model):
+    """[coupling]: two-way coupling of the street with an EPA SWMM drainage network (pyswmm), explicit,
+    at SWMM's routing step."""
+
+    swmm: str = Field(min_length=1, description="SWMM input file (.inp), relative to the case file (required). "
+                      "Its routing step must be fixed (VARIABLE_STEP 0) and divide the output times; its end time "
+                      "must reach spinup + t_end (two routing steps more let the books close exactly).")
+    spinup: float = Field(0.0, ge=0, description="Seconds SWMM runs alone, without exchange, before the street's "
+                          "t = 0 (default 0; a multiple of the routing step): the network's initial state.")
+    relaxation: float = Field(0.8, gt=0, le=1, description="Relaxation r of the exchange, Q = r Q_law + (1 − r) "
+                              "Q_previous (default 0.8, in (0, 1]); halved on a change of direction.")
+    manhole: list[CouplingManhole] = Field(min_length=1, description="[[coupling.manhole]] entries (at least one).")
+
+
 class Output(_Model):
     """[output]: what is written."""
 
@@ -592,6 +669,8 @@ class CaseConfig(_Model):
         default_factory=list, description="[[open_boundary]] inlets and outlets (default none; 2D only).")
     gauge: list[Gauge] = Field(default_factory=list, description="[[gauge]] entries (default none).")
     output: Output = Field(default_factory=Output, description="[output] section (defaults apply).")
+    coupling: Coupling | None = Field(None, description="[coupling] section: a SWMM sewer network exchanging water "
+                                      "with the street through manholes (default none; 2D only).")
 
     @property
     def dim(self) -> int:
@@ -614,14 +693,14 @@ class CaseConfig(_Model):
         return layers if layers is not None else support_layers(self.h, self.particles.dx)
 
     def zone_tracer(self, i: int) -> int:
-        """Resolved tracer tag of open boundary ``i``: its own, else 1 + its index among the inlets;
-        0 for an outlet."""
+        """Resolved tracer tag of open boundary ``i``: its own, else 1 + its index among the inlets and
+        manholes; 0 for an outlet."""
         ob = self.open_boundary[i]
         if ob.kind == "outlet":
             return 0
         if ob.tracer is not None:
             return ob.tracer
-        return 1 + sum(1 for o in self.open_boundary[:i] if o.kind == "inlet")
+        return 1 + sum(1 for o in self.open_boundary[:i] if o.kind != "outlet")
 
     def speed_max(self) -> float:
         """Largest expected speed [m/s] beyond √(g H) for the automatic c0: physics.speed_max, every
@@ -736,6 +815,7 @@ def _problems(cfg: CaseConfig) -> list[tuple[str, str]]:
                         f"{domain_txt} ({why}); the domain must include the wall layers"))
     if cfg.walls.condition == "mdbc" and d != 2:
         out.append(("walls.condition", '"mdbc" needs a 2D domain (the 3D 4×4 ghost-node system is not written)'))
+    out += _coupling_problems(cfg)
     out += _duplicate_names(cfg.gauge, "gauge")
     for k, gg in enumerate(cfg.gauge):
         p = f"gauge[{k}]"
@@ -746,6 +826,37 @@ def _problems(cfg: CaseConfig) -> list[tuple[str, str]]:
             out.append((f"{p}.position", f"{_fmt(gg.position)} is outside the domain {domain_txt}"))
     if not out:  # the physics checks need a structurally sound case
         out += consistency.check(cfg)[0]
+    return out
+
+
+def _coupling_problems(cfg: CaseConfig) -> list[tuple[str, str]]:
+    """Checks of [coupling] against the rest of the case (the SWMM file itself is checked when the run
+    opens it: floodsph.coupling.coupler.check_network)."""
+    c = cfg.coupling
+    if c is None:
+        return []
+    out = []
+    if cfg.dim != 2:
+        out.append(("coupling", "the sewer coupling needs a 2D domain (its discharge is spread over street_width)"))
+    zones = {o.name: o for o in cfg.open_boundary}
+    used: dict[str, int] = {}
+    nodes: dict[str, int] = {}
+    for k, m in enumerate(c.manhole):
+        p = f"coupling.manhole[{k}]"
+        o = zones.get(m.opening)
+        if o is None:
+            manholes = [z.name for z in cfg.open_boundary if z.kind == "manhole"]
+            out.append((f"{p}.opening", f"{m.opening!r} is not an [[open_boundary]] name (manhole openings: "
+                        f"{manholes or 'none'})"))
+        elif o.kind != "manhole":
+            out.append((f"{p}.opening", f'open boundary {m.opening!r} is an {o.kind}: a coupled opening needs '
+                        'kind = "manhole"'))
+        elif m.opening in used:
+            out.append((f"{p}.opening", f"{m.opening!r} is already the opening of coupling.manhole[{used[m.opening]}]"))
+        used.setdefault(m.opening, k)
+        if m.node in nodes:
+            out.append((f"{p}.node", f"SWMM node {m.node!r} is already coupled by coupling.manhole[{nodes[m.node]}]"))
+        nodes.setdefault(m.node, k)
     return out
 
 

@@ -27,6 +27,10 @@ class SewerNetworkError(RuntimeError):
     """A SWMM model that cannot be run as asked (missing file or node, a second simulation, …)."""
 
 
+class UnknownNodeError(SewerNetworkError):
+    """A coupled node id that the SWMM model does not have."""
+
+
 class SewerNetwork:
     """The SWMM model ``inp`` [path to a .inp file] and its manhole nodes ``node_ids``; SWMM's report
     and binary output go to ``run_dir``. Call :meth:`start`, then alternately :meth:`set_exchange` and
@@ -71,7 +75,7 @@ class SewerNetwork:
             known = {node.nodeid for node in nodes}
             missing = [i for i in self.node_ids if i not in known]
             if missing:
-                raise SewerNetworkError(f"node(s) {missing} not in {self.inp.name}; it has {sorted(known)}")
+                raise UnknownNodeError(f"node(s) {missing} not in {self.inp.name}; it has {sorted(known)}")
             self._nodes = [nodes[i] for i in self.node_ids]
             self.end_s = (sim.end_time - sim.start_time).total_seconds()  #: SWMM's end time [s]
             sim.start()
@@ -90,6 +94,7 @@ class SewerNetwork:
             books = self.books()
             sim._model.swmm_end()
             books["flow_routing_error_pct"] = float(sim.flow_routing_error)
+            books["runoff_error_pct"] = float(sim.runoff_error)
             sim.report()
         finally:
             sim.close()
@@ -107,9 +112,35 @@ class SewerNetwork:
         return np.array([node.head for node in self._nodes])
 
     def storage(self) -> tuple[np.ndarray, np.ndarray]:
-        """(stored volume [m³], total inflow [m³/s]) of each coupled node: what caps the upward exchange."""
-        return (np.array([node.volume for node in self._nodes]),
-                np.array([node.total_inflow for node in self._nodes]))
+        """(stored volume [m³], inflow besides the exchange [m³/s]) of each coupled node: what caps the
+        upward exchange. SWMM's total inflow counts the exchange as a lateral inflow (−Q); it is taken out.
+        An outfall is a boundary of the network (a FIXED or TIDAL stage is a reservoir): both are +inf."""
+        volume = np.array([np.inf if node.is_outfall() else node.volume for node in self._nodes])
+        inflow = np.array([np.inf if node.is_outfall() else node.total_inflow for node in self._nodes]) + self._q
+        return volume, inflow
+
+    def rims(self) -> np.ndarray:
+        """Rim elevation of each coupled node (invert + maximum depth) [m, SWMM's datum]."""
+        return np.array([node.invert_elevation + node.full_depth for node in self._nodes])
+
+    @property
+    def routing_step_s(self) -> float:
+        """SWMM's routing step [s] (ROUTING_STEP)."""
+        from swmm.toolkit.shared_enum import SimSetting
+
+        return float(self._require()._model.getSimAnalysisSetting(SimSetting.ROUTE_STEP))
+
+    @property
+    def variable_step(self) -> float:
+        """SWMM's VARIABLE_STEP (Courant) factor: 0 for a fixed routing step."""
+        from swmm.toolkit.shared_enum import SimSetting
+
+        return float(self._require()._model.getSimAnalysisSetting(SimSetting.COURANT_FACTOR))
+
+    def _require(self):
+        if self._sim is None:
+            raise SewerNetworkError("the SWMM model is not open (SewerNetwork.start)")
+        return self._sim
 
     def set_exchange(self, q_up) -> None:
         """Set each node's exchange Q [m³/s] (> 0 up into the street) for the next routing step."""
@@ -128,9 +159,9 @@ class SewerNetwork:
         if self.finished:
             return self.time_s
         elapsed_days = self._sim._model.swmm_step()
-        if elapsed_days <= 0.0:  # SWMM's last step, to its end time, reports 0
-            self.finished = True
-            t = self.end_s
+        if elapsed_days <= 0.0:  # SWMM's last step is routed but reports 0; SWMM's own end time is its duration
+            self.finished = True  # in whole seconds (rounded down), which pyswmm's end_time does not say
+            t = self.time_s + self.routing_step_s
         else:
             t = elapsed_days * SECONDS_PER_DAY
         dt = t - self.time_s

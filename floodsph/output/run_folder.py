@@ -95,12 +95,21 @@ def frame_products(cfg, index: int) -> list[str]:
         out += [f"{VTK_DIR}/{frame_name(index, 'vtu')}", PVD_NAME]
     out += [f"{GAUGES_DIR}/{g.name}.csv" for g in cfg.gauge]
     out.append(MASS_BALANCE_NAME)
+    if getattr(cfg, "coupling", None) is not None:
+        out.append(COUPLING_PRODUCTS[-2])  # exchange.csv, rewritten at every frame
     return out
+
+
+#: what a coupled run writes besides its frames: the copy of the SWMM input it ran, SWMM's report and
+#: binary output, the exchange table and its figure (floodsph.output.exchange)
+COUPLING_PRODUCTS = ("swmm.inp", "swmm.rpt", "swmm.out", "exchange.csv", "exchange.png")
 
 
 def planned_products(cfg) -> list[str]:
     """Every relative path a complete run of ``cfg`` writes besides the manifest, in write order."""
     seen = {CONFIG_NAME: None}
+    if getattr(cfg, "coupling", None) is not None:
+        seen.update(dict.fromkeys(COUPLING_PRODUCTS))
     for index in range(frame_count(cfg)):
         seen.update(dict.fromkeys(frame_products(cfg, index)))
     seen[SUMMARY_NAME] = None

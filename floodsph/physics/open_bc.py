@@ -5,10 +5,16 @@ forces are evaluated (an outlet with an imposed pressure then adds its pressure 
 extrapolated velocity, physics/outflow.py); after the step an inlet buffer particle that crossed the boundary becomes
 fluid (tagged with the inlet's tracer) and a new buffer particle appears one buffer width behind
 it, a fluid particle entering a buffer becomes a buffer particle of that zone, and a buffer
-particle leaving the buffer's outer edge is deleted. Everything stays inside the fixed-capacity
+particle leaving an outlet buffer's outer edge is deleted. Everything stays inside the fixed-capacity
 arrays; the mass crossing each zone is accumulated for the mass balance. Wall particles lining a
 buffer take the buffer's mean density each step (see :func:`set_lining_wall_density`). Fluid flowing back into
 an inlet's buffer leaves the domain there (the buffer keeps its lattice of particles).
+
+Inlets and manholes keep their buffer's particle count whatever the sign of the velocity: a buffer
+particle leaving the outer edge (a velocity pointing out of the fluid: a manhole draining) re-enters
+one buffer width further in, the lattice circulating like a conveyor belt, so a change of direction
+neither empties the buffer nor creates a burst of particles. A manhole's signed normal speed
+[m/s] may be set at run time (:meth:`OpenBoundaries.set_normal_speed`, the sewer coupling).
 """
 
 from __future__ import annotations
@@ -130,7 +136,11 @@ def update_buffers(pos, vel, rho, mass, kind, zone, tracer, ident, n, next_id,
                 zone[a] = -1
                 mass_in[zi] += mass[a]
             elif d < -width[zi]:
-                kind[a] = KIND_DEAD  # left the buffer's outer edge; compacted at the next sort
+                if is_inlet[zi]:  # an inlet or manhole drawing water out: the lattice circulates
+                    for k in range(dim):
+                        pos[a, k] += width[zi] * normal[zi, k]
+                else:
+                    kind[a] = KIND_DEAD  # left the outlet buffer's outer edge; compacted at the next sort
         elif ka == KIND_FLUID:
             for zi in range(n_zones):
                 d = _zone_coordinate(pos, a, origin, normal, zi)
@@ -160,6 +170,8 @@ class OpenBoundaries:
         self.mass_out = np.zeros(len(self.zones))
         self.feedback = (OutflowFeedback(kernel_tuple(constants.dim, constants.h), constants)
                          if any(z.feedback_speed > 0.0 for z in self.zones) else None)
+        #: run-time signed normal speed [m/s] of each zone (NaN: its configured velocity), see set_normal_speed
+        self.normal_speed = np.full(len(self.zones), np.nan)
         self._has_extrapolated = any(
             z.velocity_mode != VELOCITY_IMPOSED or z.density_mode not in (DENSITY_IMPOSED, DENSITY_HYDROSTATIC)
             for z in self.zones
@@ -172,12 +184,31 @@ class OpenBoundaries:
         buf = particles.kind[:n] == KIND_BUFFER
         return int(np.count_nonzero(self.arrays.is_inlet[particles.zone[:n][buf]]))
 
+    def set_normal_speed(self, index: int, speed: float) -> None:
+        """Impose a uniform velocity ``speed``·normal [m/s] on zone ``index`` from now on (> 0 into the
+        fluid, < 0 out of it: only for inlets and manholes, whose buffers keep their particles); NaN
+        returns to the zone's configured velocity."""
+        zone = self.zones[index]
+        if not zone.is_inlet or zone.velocity_mode != VELOCITY_IMPOSED:
+            raise ValueError(f"open boundary {zone.name!r} has no imposed velocity to set (an outlet or an "
+                             "extrapolated velocity)")
+        self.normal_speed[index] = float(speed)
+
+    def zone_velocities(self, t: float) -> np.ndarray:
+        """(n_zones, dim) imposed velocity of each zone at time t [m/s]: the run-time normal speed where
+        one is set, else the zone's table."""
+        dim = self.constants.dim
+        out = np.zeros((len(self.zones), dim))
+        for i, z in enumerate(self.zones):
+            out[i] = z.velocity_at(t) if np.isnan(self.normal_speed[i]) else self.normal_speed[i] * z.normal
+        return out
+
     def assign(self, particles, cell_list, t: float) -> None:
         """Set buffer velocity and density at time t (imposed, then extrapolated from the fluid, then
         the outlets' pressure feedback, physics/outflow.py), and the density of the wall particles lining each buffer (within 2h of the opening)."""
         c = self.constants
         a = self.arrays
-        zone_vel = np.array([z.velocity_at(t) for z in self.zones]).reshape(len(self.zones), c.dim)
+        zone_vel = self.zone_velocities(t)
         set_imposed_quantities(particles.pos, particles.vel, particles.rho, particles.kind, particles.zone,
                                particles.n, zone_vel, a.velocity_mode, a.density_mode, a.density_value,
                                a.water_level, c.rho0, c.B, c.gamma, c.g)

@@ -44,6 +44,7 @@ class OpenBoundaryZone:
     density_value: float = 1000.0
     water_level: float = 0.0
     feedback_speed: float = 0.0
+    kind: str = "inlet"  #: "inlet", "outlet" or "manhole" (the [[open_boundary]] kind)
 
     def velocity_at(self, t: float) -> np.ndarray:
         """Imposed velocity [m/s] at time t (zero vector if the velocity is extrapolated)."""
