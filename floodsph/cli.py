@@ -91,6 +91,27 @@ def _cmd_resume(args) -> int:
                           bad_input=(ValueError, SewerNetworkError))
 
 
+def _cmd_sweep(args) -> int:
+    from .sweep import SweepError, run_sweep
+
+    if (args.case is None) == (args.resume is None):
+        print("error: give a CASE, or --resume DIR (not both)", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    if args.resume is not None and (args.vary or args.grid or args.set or args.dx or args.t_end):
+        print("error: --resume DIR reruns the sweep as DIR/sweep.toml defines it: no --vary, --grid, --set, --dx "
+              "or --t-end", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    try:
+        rows = run_sweep(args.case, vary=args.vary or (), grid=args.grid, dx=args.dx, t_end=args.t_end,
+                         sets=args.set or (), out=args.out, workers=args.workers,
+                         threads_per_run=args.threads_per_run, scheduler=args.scheduler, resume=args.resume,
+                         arrival_depth_m=args.arrival_depth, progress=not args.no_progress, log=log_line)
+    except SweepError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    return EXIT_OK if all(r.get("status") == "completed" for r in rows) else EXIT_UNSTABLE
+
+
 def _add_budget_flags(parser: argparse.ArgumentParser) -> None:
     """--max-memory-gib, --max-output-gib, --max-frames, --max-steps: the run's budget limits."""
     from .budget import BudgetLimits
@@ -271,6 +292,32 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--scaling-png", type=output_file, default="bench_scaling.png",
                    help="plot of --scaling (default bench_scaling.png)")
     b.set_defaults(func=_cmd_bench)
+
+    sw = sub.add_parser("sweep", parents=[common], help="run many variants of a case in parallel (Dask)",
+                        description="Run the members of a scenario ensemble in parallel worker processes "
+                        "(dask.distributed: a LocalCluster, or the scheduler at --scheduler) and tabulate "
+                        "what each gives: OUT/<member>/ run folders, OUT/sweep.toml, OUT/results.csv, "
+                        "OUT/sweep.png (docs/sweeps.md).")
+    sw.add_argument("case", nargs="?", help="case file or built-in case name (not with --resume)")
+    sw.add_argument("--vary", action="append", metavar="KEY=V1,V2,...",
+                    help="a field and its values (TOML values as for --set; KEY=[v1, v2] also works, e.g. "
+                         "open_boundary.0.velocity.value=[[0,0.25],[0,0.5]]); several --vary: every combination")
+    sw.add_argument("--grid", type=Path, metavar="FILE.toml",
+                    help='named scenarios instead of --vary: [[scenario]] name = "..." with a table set = {"KEY" = value}')
+    sw.add_argument("--dx", type=positive_float, help="particles.dx of every member [m]")
+    sw.add_argument("--t-end", type=positive_float, help="time.t_end of every member [s]")
+    sw.add_argument("--set", action="append", metavar="KEY=VALUE", help="an override for every member (as for 'run')")
+    sw.add_argument("--out", type=Path, help="sweep folder (default runs/sweep-<case>); a new or empty folder")
+    sw.add_argument("--workers", type=positive_int, help="worker processes of the local cluster "
+                    "(default: cores // --threads-per-run)")
+    sw.add_argument("--threads-per-run", type=positive_int, default=1, help="Numba threads per member (default 1)")
+    sw.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler (tcp://host:port) instead of a "
+                    "local cluster; its workers must see OUT at the same path")
+    sw.add_argument("--arrival-depth", type=positive_float, default=0.01,
+                    help="depth rise over a gauge's initial depth that counts as arrival [m] (default 0.01)")
+    sw.add_argument("--resume", type=Path, metavar="DIR", help="run the members of the sweep in DIR that are not completed")
+    sw.add_argument("--no-progress", action="store_true", help="no progress bar")
+    sw.set_defaults(func=_cmd_sweep)
 
     add_validate_parser(sub, parents=[common])
     return p
