@@ -10,7 +10,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy.optimize import brentq
 
 from floodsph.case.build import build_case
 from floodsph.config.errors import CaseConfigError
@@ -93,7 +92,11 @@ def test_a_street_fed_by_an_orifice_and_drained_by_a_weir_settles_where_the_two_
     def net(h):
         return float(exchange(head, h, 0.0, 0.05, 0.8, law)[0] + exchange(-0.45, h, 0.0, 0.2, 0.3, law)[0])
 
-    h_star = brentq(net, 1e-4, head - 1e-4)
+    lo, hi = 1e-4, head - 1e-4  # net > 0 (the orifice wins) at lo, < 0 at hi: bisect
+    for _ in range(80):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if net(mid) > 0 else (lo, mid)
+    h_star = 0.5 * (lo + hi)
     q_star = float(exchange(head, h_star, 0.0, 0.05, 0.8, law)[0])
     assert h_star == pytest.approx(0.105, abs=0.002)
     t = _by_node(rows, "H", "time_s")
