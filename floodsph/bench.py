@@ -1,4 +1,4 @@
-"""Benchmark: the dry dam break scaled to about N particles, timed over S steps after a JIT warm-up."""
+"""Benchmark: the dry dam break (2D, or extruded to 3D) scaled to about N particles, timed over S steps after a JIT warm-up."""
 
 from __future__ import annotations
 
@@ -15,27 +15,37 @@ from .config.load import load_case_config
 from .simulation import Simulation
 
 BENCH_CASE = "dambreak-dry"
+#: the 3D bench: the same dam break extruded 0.146 m along y (a column 0.146 × 0.146 × 0.292 m in a
+#: 0.584 m tank, walls on every side), DBC walls (the 3D default), no gauges
+BENCH_3D_OVERRIDES = ("domain.min=[-0.2,-0.2,-0.2]", "domain.max=[0.8,0.35,0.6]", "fluid.0.min=[0.0,0.0,0.0]",
+                      "fluid.0.max=[0.146,0.146,0.292]", "fluid.0.velocity=[0.0,0.0,0.0]",
+                      "wall.0.min=[0.0,0.0,0.0]", "wall.0.max=[0.584,0.146,0.5]", 'walls.condition="dbc"',
+                      "gauge=[]")
 
 
-def scaled_case(particles: int, overrides=()):
-    """The built-in dry dam break with Δl chosen so fluid + wall particles ≈ ``particles``."""
+def scaled_case(particles: int, overrides=(), dim: int = 2):
+    """The built-in dry dam break (``dim`` = 3: extruded, :data:`BENCH_3D_OVERRIDES`) with Δl chosen so
+    fluid + wall particles ≈ ``particles``."""
+    overrides = (list(BENCH_3D_OVERRIDES) if dim == 3 else []) + list(overrides)
     cfg = load_case_config(BENCH_CASE, overrides=overrides)
     dx = cfg.particles.dx
-    for _ in range(4):  # wall count scales like 1/dx, fluid like 1/dx²: a few fixed-point passes
+    for _ in range(5):  # walls scale like dx^(1−dim), fluid like dx^−dim: a few fixed-point passes
         case = build_case(load_case_config(BENCH_CASE, overrides=overrides, dx=dx))
         n = case.particles.n
         if abs(n - particles) <= 0.01 * particles:
             break
-        dx *= math.sqrt(n / particles)
+        dx *= (n / particles) ** (1.0 / dim)
     return case
 
 
-def run_bench(particles: int = 20000, steps: int = 200, overrides=(), pair_loop: str = "symmetric") -> dict:
+def run_bench(particles: int = 20000, steps: int = 200, overrides=(), pair_loop: str = "symmetric",
+              dim: int = 2) -> dict:
     """Time ``steps`` steps (cell list + two force evaluations + health check each).
 
-    ``pair_loop`` = "gather" times the straightforward reference pair loop instead.
+    ``pair_loop`` = "gather" times the straightforward reference pair loop instead; ``dim`` = 3 the
+    3D dam break.
     """
-    case = scaled_case(particles, overrides)
+    case = scaled_case(particles, overrides, dim)
     sim = Simulation(case, pair_loop=pair_loop)
     t0 = time.perf_counter()
     _step(sim)  # JIT compile or cache load
@@ -48,7 +58,8 @@ def run_bench(particles: int = 20000, steps: int = 200, overrides=(), pair_loop:
     wall = time.perf_counter() - t0
     pss = particle_steps / wall
     return {
-        "case": BENCH_CASE,
+        "case": BENCH_CASE if dim == 2 else f"{BENCH_CASE} (3D)",
+        "dim": dim,
         "particles": int(case.particles.n),
         "dx_m": case.constants.dx,
         "steps": steps,
@@ -67,12 +78,13 @@ def run_bench(particles: int = 20000, steps: int = 200, overrides=(), pair_loop:
 DEFAULT_SCALING = (10_000, 30_000, 100_000, 300_000, 1_000_000)
 
 
-def run_scaling(sizes=DEFAULT_SCALING, particle_steps: float = 2e7, overrides=(), pair_loop: str = "symmetric") -> list[dict]:
+def run_scaling(sizes=DEFAULT_SCALING, particle_steps: float = 2e7, overrides=(), pair_loop: str = "symmetric",
+                dim: int = 2) -> list[dict]:
     """:func:`run_bench` over a range of particle counts, each for about ``particle_steps`` work."""
     rows = []
     for n in sizes:
         steps = int(max(10, min(500, particle_steps / n)))
-        r = run_bench(int(n), steps, overrides, pair_loop)
+        r = run_bench(int(n), steps, overrides, pair_loop, dim)
         r["wall_per_step_s"] = r["wall_time_s"] / steps
         rows.append(r)
     return rows

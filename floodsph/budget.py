@@ -71,7 +71,7 @@ def particle_estimate(cfg: CaseConfig) -> tuple[float, float, float]:
     the builder's count (exact fill or lattice), polygons by shoelace area / dx², box walls by their band minus openings, segment
     walls and open-boundary buffers by length/dx × layers (walls shared by two entries counted twice)."""
     from floodsph.case.geometry import exact_box_counts
-    from floodsph.config.schema import FluidBox, WallBox
+    from floodsph.config.schema import FluidBox, FluidCylinder, WallBox, WallCylinder, WallPlate
 
     dx, dim = cfg.particles.dx, cfg.dim
     fluid = 0.0
@@ -80,6 +80,8 @@ def particle_estimate(cfg: CaseConfig) -> tuple[float, float, float]:
             fluid += float(math.prod(int(c) for c in exact_box_counts(f.min, f.max, dx)))
         elif isinstance(f, FluidBox):
             fluid += math.prod(max(_rint((b - a) / dx), 0.0) for a, b in zip(f.min, f.max))
+        elif isinstance(f, FluidCylinder):
+            fluid += math.pi * f.radius**2 * (f.z_max - f.z_min) / dx**3
         else:
             fluid += abs(f.area()) / dx**dim
     wall = 0.0
@@ -89,7 +91,19 @@ def particle_estimate(cfg: CaseConfig) -> tuple[float, float, float]:
             inner = [max(_rint((b - a) / dx), 0.0) for a, b in zip(w.min, w.max)]
             outer = [n + (layers if (a == dim - 1 and w.open_top) else 2 * layers) for a, n in enumerate(inner)]
             cut = sum(_rint(math.dist(o.start, o.end) / dx) * layers for o in w.openings)
+            if not w.floor:
+                wall -= math.prod(inner[:-1]) * layers
             wall += max(math.prod(outer) - math.prod(inner) - cut, 0.0)
+        elif isinstance(w, WallPlate):
+            area = (w.max[0] - w.min[0]) * (w.max[1] - w.min[1])
+            area -= sum(math.pi * o.radius**2 if hasattr(o, "radius") else (o.max[0] - o.min[0]) * (o.max[1] - o.min[1])
+                        for o in w.openings)
+            wall += max(area, 0.0) / dx**2 * layers
+        elif isinstance(w, WallCylinder):
+            rings = sum(max(3, _rint(2 * math.pi * (w.radius + (k + 0.5) * dx) / dx)) for k in range(layers))
+            wall += rings * max(_rint((w.z_max - w.z_min) / dx), 0.0)
+            if w.bottom:
+                wall += math.pi * (w.radius + layers * dx) ** 2 / dx**2 * layers
         else:
             wall += max(1.0, _rint(math.dist(w.start, w.end) / dx)) * layers
     buffer = sum(max(1.0, _rint(o.length / dx)) * cfg.zone_layers(i) for i, o in enumerate(cfg.open_boundary))

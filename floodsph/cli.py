@@ -183,7 +183,7 @@ def _cmd_bench(args) -> int:
     if args.scaling:
         from .bench import run_scaling, write_scaling
 
-        rows = run_scaling(overrides=overrides, pair_loop=args.pair_loop)
+        rows = run_scaling(overrides=overrides, pair_loop=args.pair_loop, dim=args.dim)
         for r in rows:
             print(f"{r['particles']:>9d} particles  {r['steps']:>4d} steps  {r['wall_per_step_s'] * 1e3:9.2f} ms/step  "
                   f"{r['particle_steps_per_s'] / 1e6:6.3f} M particle-steps/s  {r['memory_per_particle_bytes']:.0f} B/particle")
@@ -196,7 +196,8 @@ def _cmd_bench(args) -> int:
     if not lo <= args.particles <= hi:
         print(f"error: --particles {args.particles}: the bench takes {lo} to {hi:,} particles", file=sys.stderr)
         return EXIT_BAD_INPUT
-    result = run_bench(args.particles, args.steps, overrides=overrides, pair_loop=args.pair_loop)
+    result = run_bench(args.particles, args.steps, overrides=overrides, pair_loop=args.pair_loop, dim=args.dim)
+    print(f"case                   {result['case']}")
     print(f"particles              {result['particles']}")
     print(f"steps                  {result['steps']}")
     print(f"wall time              {result['wall_time_s']:.3f} s  (JIT warm-up {result['warmup_s']:.1f} s)")
@@ -282,6 +283,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="density-diffusion variant (default: the case file's, fourtakas)")
     b.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="override a field of the bench case, e.g. physics.wall_viscosity=1 (as for 'run')")
+    b.add_argument("--dim", type=int, choices=(2, 3), default=2,
+                   help="2 (default) or 3: the dam break extruded 0.146 m along y, DBC walls")
     b.add_argument("--pair-loop", choices=("symmetric", "gather"), default="symmetric",
                    help="pair loop to time: each pair once (default) or the gather reference path")
     b.add_argument("--json", type=output_file, help="also write the results to this JSON file")

@@ -259,14 +259,14 @@ def _run(case: Case, run_dir: Path, progress: bool, log, resume=None, manifest=N
     write_summary(run_dir / SUMMARY_NAME, summary, manifest=manifest)
     log(f"  {summary['steps']} steps to t = {summary['t_reached_s']:.4g} s in {summary['wall_time_s']:.1f} s "
         f"({summary['particle_steps_per_s'] / 1e6:.2f} M particle-steps/s, {summary['threads']} threads); "
-        f"fluid mass {summary['mass_initial_kg']:.6g} → {summary['mass_final_kg']:.6g} kg/m")
+        f"fluid mass {summary['mass_initial_kg']:.6g} → {summary['mass_final_kg']:.6g} {'kg/m' if c.dim == 2 else 'kg'}")
     if "profile" in summary:
         for line in format_profile(summary["profile"]):
             log(line)
     if summary["particles_left_domain"] or summary["particles_density_out"]:
         log(f"  removed (domain.on_exit = \"remove\"): {summary['particles_left_domain']} fluid particles that left "
             f"the domain and {summary['particles_density_out']} whose density left [0.5, 1.5] ρ0, "
-            f"{summary['mass_removed_kg']:.6g} kg/m in all (mass_balance.csv)")
+            f"{summary['mass_removed_kg']:.6g} {'kg/m' if c.dim == 2 else 'kg'} in all (mass_balance.csv)")
     return summary, run_dir
 
 

@@ -240,7 +240,7 @@ def _cell(v: Any) -> Any:
     return v if isinstance(v, (int, float, str)) and not isinstance(v, bool) else _toml_value(v)
 
 
-def gauge_bed(cfg, x: float) -> float:
+def gauge_bed(cfg, x) -> float:
     """Bed elevation [m] under a surface gauge at x: the top of the solid in its column (the highest
     wall or buffer particle within dx/2 of x below the lowest fluid particle there; a buffer is the
     bed of an opening), plus dx/2."""
@@ -250,7 +250,8 @@ def gauge_bed(cfg, x: float) -> float:
     p = build_case(cfg).particles
     n, dx = p.n, cfg.particles.dx
     pos, kind = p.pos[:n], p.kind[:n]
-    col = np.abs(pos[:, 0] - x) < 0.5 * dx + 1e-12
+    where = np.atleast_1d(np.asarray(x, float))
+    col = np.all(np.abs(pos[:, :len(where)] - where) < 0.5 * dx + 1e-12, axis=1)
     water = col & (kind == KIND_FLUID)
     floor = pos[water, -1].min() if water.any() else np.inf
     walls = col & ((kind == KIND_WALL) | (kind == KIND_BUFFER)) & (pos[:, -1] < floor)
@@ -282,7 +283,7 @@ def member_results(run_dir: Path, cfg, arrival_depth_m: float = ARRIVAL_DEPTH_M)
         if path.is_file():
             _, cols = read_gauge_csv(path)
         t, eta = cols.get("time_s", np.zeros(0)), cols.get("eta_m", np.zeros(0))
-        bed = gauge_bed(cfg, g.x)
+        bed = gauge_bed(cfg, g.horizontal())
         depth = np.maximum(np.nan_to_num(eta - bed, nan=0.0), 0.0)
         if depth.size:
             k = int(np.argmax(depth))

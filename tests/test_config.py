@@ -142,7 +142,7 @@ def test_a_segment_normal_is_normalised_and_must_be_perpendicular(base):
         (["time.output_interval=2.0"], "time.output_interval: 2 s is longer than time.t_end=1 s"),
         (["time.output_times=[0.5, 1.5]"], "time.output_times[1]: 1.5 s is not in (0, t_end=1]"),
         (["physics.alpha=-1"], "physics.alpha: must be >= 0, got -1"),
-        (["fluid.0.shape=circle"], "fluid[0].shape: unknown shape 'circle' (allowed: box, polygon)"),
+        (["fluid.0.shape=circle"], "fluid[0].shape: unknown shape 'circle' (allowed: box, polygon, cylinder)"),
         (["wall.0.layers=9"], "wall[0]: its 9 particle layers (0.18 m thick) reach outside the domain"),
         (["newsection.key=1"], "newsection: unknown field"),
         (['gauge=[{kind = "surface", name = "a", x = 0.2}, {kind = "surface", name = "a", x = 5.0}]'],

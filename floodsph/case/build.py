@@ -16,7 +16,10 @@ from floodsph.config.schema import (
     DensityImposed,
     DensityPressure,
     FluidBox,
+    FluidCylinder,
     WallBox,
+    WallCylinder,
+    WallPlate,
     opening_strips,
     zone_front_point,
     zone_normal_problem,
@@ -37,6 +40,8 @@ from floodsph.physics.zones import (
 #: spare particle slots allocated beyond the initial count when the case has open boundaries
 #: (fraction of the initial count); the solver grows the arrays further if inflow needs more
 CAPACITY_HEADROOM = 0.25
+#: a wall particle closer than this × dx to one of an earlier wall is left out (3D joints)
+JOIN_DISTANCE = 0.6
 
 
 @dataclass
@@ -72,6 +77,8 @@ def fluid_positions(cfg: CaseConfig, i: int) -> np.ndarray:
         if cfg.particles.fill == "exact":
             return geo.box_fill(f.min, f.max, dx)
         return geo.box_lattice(f.min, f.max, dx)
+    if isinstance(f, FluidCylinder):
+        return geo.cylinder_fill(f.center, f.radius, f.z_min, f.z_max, dx)
     return geo.polygon_fill(f.vertices, cfg.domain.min, dx)
 
 
@@ -98,8 +105,12 @@ def wall_positions(cfg: CaseConfig, j: int) -> np.ndarray:
     """Particle positions [m] of wall ``j`` (before removing points shared with other walls)."""
     w, dx, layers = cfg.wall[j], cfg.particles.dx, cfg.wall_layers(j)
     if isinstance(w, WallBox):
-        pos = geo.box_wall(w.min, w.max, dx, layers, w.open_top)
+        pos = geo.box_wall(w.min, w.max, dx, layers, w.open_top, w.floor)
         return geo.cut_openings(pos, opening_strips(cfg, j), layers * dx, dx)
+    if isinstance(w, WallPlate):
+        return geo.plate_wall(w.min, w.max, w.z, dx, layers, w.openings)
+    if isinstance(w, WallCylinder):
+        return geo.cylinder_wall(w.center, w.radius, w.z_min, w.z_max, dx, layers, w.bottom)
     return geo.segment_wall(w.start, w.end, w.normal, dx, layers)
 
 
@@ -118,6 +129,8 @@ def _in_region(cfg: CaseConfig, i: int, pos: np.ndarray) -> np.ndarray:
     f = cfg.fluid[i]
     if isinstance(f, FluidBox):
         return geo.inside_box(pos, f.min, f.max, -geo.TOL * cfg.particles.dx)
+    if isinstance(f, FluidCylinder):
+        return geo.in_cylinder(pos, f.center, f.radius, f.z_min, f.z_max, geo.TOL * cfg.particles.dx)
     return geo.in_polygon(pos, f.vertices)
 
 
@@ -126,7 +139,15 @@ def _in_wall(cfg: CaseConfig, j: int, pos: np.ndarray) -> np.ndarray:
     w, dx = cfg.wall[j], cfg.particles.dx
     band = cfg.wall_layers(j) * dx
     if isinstance(w, WallBox):
-        return geo.in_box_wall_band(pos, w.min, w.max, band, w.open_top, dx, openings=opening_strips(cfg, j))
+        inside = geo.in_box_wall_band(pos, w.min, w.max, band, w.open_top, dx, openings=opening_strips(cfg, j))
+        if not w.floor:  # the slab under the interior is not this wall's
+            under = geo.inside_box(pos[:, :-1], w.min[:-1], w.max[:-1], -geo.TOL * dx) & (pos[:, -1] < w.min[-1])
+            inside &= ~under
+        return inside
+    if isinstance(w, WallPlate):
+        return geo.in_plate_band(pos, w.min, w.max, w.z, band, w.openings, dx)
+    if isinstance(w, WallCylinder):
+        return geo.in_cylinder_band(pos, w.center, w.radius, w.z_min, w.z_max, band, w.bottom, dx)
     return geo.in_segment_band(pos, w.start, w.end, w.normal, band, dx)
 
 
@@ -283,6 +304,12 @@ def build_case(cfg: CaseConfig) -> Case:
         rho[wet] = hydrostatic_density(level[wet] - pos[wet, -1], ph.rho0, -gravity[-1], const.B, ph.gamma)
         return rho
 
+    # where two walls meet (a shaft under a plate, a box's sides on it) the later one leaves out what an
+    # earlier one already fills: no doubled particles (closer than JOIN_DISTANCE·dx)
+    for j in range(1, len(walls)):
+        if isinstance(cfg.wall[j], (WallPlate, WallCylinder)) or any(
+                isinstance(w, (WallPlate, WallCylinder)) for w in cfg.wall[:j]):
+            walls[j] = walls[j][geo.drop_near(walls[j], np.concatenate(walls[:j]), JOIN_DISTANCE * dx)]
     wall_pos = np.concatenate(walls) if walls else np.zeros((0, dim))
     wall_keep = geo.unique_points(wall_pos, dx)
     wall_pos = wall_pos[wall_keep]

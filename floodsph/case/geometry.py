@@ -50,14 +50,16 @@ def polygon_fill(vertices, origin, dx: float) -> np.ndarray:
     return pts[MplPath(v).contains_points(pts)]
 
 
-def box_wall(lo, hi, dx: float, layers: int, open_top: bool = True) -> np.ndarray:
+def box_wall(lo, hi, dx: float, layers: int, open_top: bool = True, floor: bool = True) -> np.ndarray:
     """Wall particles [m] in a band of ``layers`` around the tank interior [lo, hi], corners filled.
 
-    Layer k lies at (k + ½)·dx outside each face; with ``open_top`` there is no band above hi[-1].
+    Layer k lies at (k + ½)·dx outside each face; with ``open_top`` there is no band above hi[-1];
+    without ``floor`` the band under the interior is left out (the side walls still reach down
+    through its thickness, to meet a plate that is the floor).
     """
     lo, hi = np.asarray(lo, float), np.asarray(hi, float)
     dim, offs = lo.size, (np.arange(layers) + 0.5) * dx
-    axes, bands = [], []
+    axes, bands, below = [], [], None
     for a in range(dim):
         n = max(int(np.rint((hi[a] - lo[a]) / dx)), 0)
         parts = [lo[a] - offs[::-1], lo[a] + (np.arange(n) + 0.5) * dx]
@@ -67,9 +69,142 @@ def box_wall(lo, hi, dx: float, layers: int, open_top: bool = True) -> np.ndarra
             flags.append(np.ones(layers, bool))
         axes.append(np.concatenate(parts))
         bands.append(np.concatenate(flags))
+        if a == dim - 1:
+            below = np.zeros(len(axes[-1]), bool)
+            below[:layers] = True
     grid = np.meshgrid(*axes, indexing="ij")
-    in_band = np.logical_or.reduce(np.meshgrid(*bands, indexing="ij"))
+    band_grids = np.meshgrid(*bands, indexing="ij")
+    in_band = np.logical_or.reduce(band_grids)
+    if not floor:
+        sides = np.logical_or.reduce(band_grids[:-1]) if dim > 1 else np.zeros_like(in_band)
+        in_band &= ~(np.meshgrid(*([np.zeros(len(x), bool) for x in axes[:-1]] + [below]), indexing="ij")[-1] & ~sides)
     return np.stack([g[in_band] for g in grid], axis=1)
+
+
+def _in_openings(xy: np.ndarray, openings, tol: float) -> np.ndarray:
+    """Mask of horizontal points (n, 2) [m] inside any circle {center, radius} or rectangle {min, max}."""
+    out = np.zeros(len(xy), bool)
+    for o in openings:
+        if hasattr(o, "radius"):
+            out |= np.hypot(xy[:, 0] - o.center[0], xy[:, 1] - o.center[1]) < o.radius + tol
+        else:
+            out |= np.all((xy > np.asarray(o.min) - tol) & (xy < np.asarray(o.max) + tol), axis=1)
+    return out
+
+
+def plate_wall(lo, hi, z: float, dx: float, layers: int, openings=()) -> np.ndarray:
+    """Wall particles [m] of a horizontal plate over [lo, hi] (x, y) with its top at z: layer k at
+    z − (k + ½)·dx, points at (i + ½)·dx over the plate, none whose (x, y) is in an opening."""
+    xy = box_lattice(lo, hi, dx)
+    xy = xy[~_in_openings(xy, openings, -TOL * dx)]
+    return np.concatenate([np.column_stack([xy, np.full(len(xy), z - (k + 0.5) * dx)]) for k in range(layers)])
+
+
+def cylinder_wall(center, radius: float, z_min: float, z_max: float, dx: float, layers: int,
+                  bottom: bool = False) -> np.ndarray:
+    """Wall particles [m] of a vertical cylindrical shell, fluid inside ``radius``: layer k is a ring of
+    radius r_k = radius + (k + ½)·dx with round(2π r_k/dx) points (staggered by half a step on odd
+    layers), repeated every dx from z_min + dx/2 to z_max; ``bottom`` adds a disk of ``layers``
+    lattice layers below z_min under the whole shell."""
+    cx, cy = center
+    nz = max(int(np.rint((z_max - z_min) / dx)), 0)
+    zs = z_min + (np.arange(nz) + 0.5) * dx
+    rings = []
+    for k in range(layers):
+        r = radius + (k + 0.5) * dx
+        n = max(3, int(np.rint(2 * np.pi * r / dx)))
+        th = (np.arange(n) + 0.5 * (k % 2)) * 2 * np.pi / n
+        ring = np.column_stack([cx + r * np.cos(th), cy + r * np.sin(th)])
+        rings.append(np.column_stack([np.repeat(ring, nz, axis=0), np.tile(zs, n)]))
+    out = np.concatenate(rings) if rings else np.zeros((0, 3))
+    if bottom:
+        outer = radius + layers * dx
+        disk = box_lattice([cx - outer, cy - outer], [cx + outer, cy + outer], dx)
+        disk = disk[np.hypot(disk[:, 0] - cx, disk[:, 1] - cy) < outer]
+        out = np.concatenate([out] + [np.column_stack([disk, np.full(len(disk), z_min - (k + 0.5) * dx)])
+                                      for k in range(layers)])
+    return out
+
+
+def cylinder_fill(center, radius: float, z_min: float, z_max: float, dx: float) -> np.ndarray:
+    """Lattice points inside a vertical cylinder [m] (3D): the block's own lattice, symmetric about the
+    axis (x, y) = center + (i + ½)·dx and z = z_min + (k + ½)·dx, round((z_max − z_min)/dx) layers (as a
+    box fills its own extent), r < radius."""
+    m = int(np.ceil(radius / dx))
+    ring = (np.arange(-m, m) + 0.5) * dx
+    nz = max(int(np.rint((z_max - z_min) / dx)), 0)
+    zs = z_min + (np.arange(nz) + 0.5) * dx
+    g = np.meshgrid(center[0] + ring, center[1] + ring, zs, indexing="ij")
+    pts = np.stack([a.ravel() for a in g], axis=1)
+    return pts[np.hypot(pts[:, 0] - center[0], pts[:, 1] - center[1]) < radius - TOL * dx]
+
+
+def in_cylinder(pos: np.ndarray, center, radius: float, z_min: float, z_max: float, tol: float = 0.0) -> np.ndarray:
+    """Mask of points strictly inside a vertical cylinder (shrunk by ``tol`` [m])."""
+    r = np.hypot(pos[:, 0] - center[0], pos[:, 1] - center[1])
+    return (r < radius - tol) & (pos[:, 2] > z_min + tol) & (pos[:, 2] < z_max - tol)
+
+
+def in_plate_band(pos: np.ndarray, lo, hi, z: float, band: float, openings, dx: float) -> np.ndarray:
+    """Mask of points inside a plate's solid band (x, y over the plate and not in an opening; z in
+    [z − band, z]), to 1e-6·dx."""
+    tol = TOL * dx
+    xy = pos[:, :2]
+    over = np.all((xy > np.asarray(lo) - tol) & (xy < np.asarray(hi) + tol), axis=1)
+    return over & ~_in_openings(xy, openings, tol) & (pos[:, 2] > z - band - tol) & (pos[:, 2] < z - tol)
+
+
+def in_cylinder_band(pos: np.ndarray, center, radius: float, z_min: float, z_max: float, band: float,
+                     bottom: bool, dx: float) -> np.ndarray:
+    """Mask of points inside a cylindrical shell's solid band: radius < r < radius + band for z in
+    [z_min, z_max], and with ``bottom`` the disk r < radius + band, z in [z_min − band, z_min]."""
+    tol = TOL * dx
+    r = np.hypot(pos[:, 0] - center[0], pos[:, 1] - center[1])
+    z = pos[:, 2]
+    shell = (r > radius + tol) & (r < radius + band - tol) & (z > z_min - tol) & (z < z_max + tol)
+    if bottom:
+        shell |= (r < radius + band - tol) & (z > z_min - band + tol) & (z < z_min + tol)
+    return shell
+
+
+def drop_near(new: np.ndarray, old: np.ndarray, distance: float) -> np.ndarray:
+    """Mask of the points of ``new`` farther than ``distance`` [m] from every point of ``old``: where a
+    wall meets another (a shaft under a plate) the later one leaves out what the earlier one fills.
+    Only points within ``distance`` of the box the two share are compared."""
+    keep = np.ones(len(new), bool)
+    if len(new) == 0 or len(old) == 0:
+        return keep
+    lo = np.maximum(new.min(axis=0), old.min(axis=0)) - distance
+    hi = np.minimum(new.max(axis=0), old.max(axis=0)) + distance
+    if np.any(lo > hi):
+        return keep
+    cand = np.nonzero(inside_box(new, lo, hi))[0]
+    near_old = old[inside_box(old, lo, hi)]
+    if len(cand) == 0 or len(near_old) == 0:
+        return keep
+    # bin the old points in cells of size `distance`; each candidate looks in its 3^dim cells
+    dim = new.shape[1]
+    cell = np.floor((near_old - lo) / distance).astype(np.int64)
+    order = np.lexsort(cell.T[::-1])
+    cell, pts = cell[order], near_old[order]
+    keys = {tuple(c): None for c in cell}
+    starts: dict[tuple, tuple[int, int]] = {}
+    i = 0
+    for key in keys:
+        j = i
+        while j < len(cell) and tuple(cell[j]) == key:
+            j += 1
+        starts[key] = (i, j)
+        i = j
+    offsets = np.stack(np.meshgrid(*([np.arange(-1, 2)] * dim), indexing="ij"), -1).reshape(-1, dim)
+    for idx in cand:
+        c = np.floor((new[idx] - lo) / distance).astype(np.int64)
+        for off in offsets:
+            span = starts.get(tuple(c + off))
+            if span is not None and np.any(np.sum((pts[span[0]:span[1]] - new[idx]) ** 2, axis=1) < distance**2):
+                keep[idx] = False
+                break
+    return keep
 
 
 def segment_wall(start, end, normal, dx: float, layers: int) -> np.ndarray:

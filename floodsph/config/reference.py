@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import inspect
 import math
+import re
 import types
 from pathlib import Path
 from typing import Annotated, Any, Literal, Union, get_args, get_origin
@@ -257,6 +258,9 @@ def _sections(path: str, field: FieldInfo, parent: str | None = None) -> list[st
     for model in models:
         tag = _tag(model, discriminator)
         title = _title(path, array, discriminator, tag)
+        qualifier = _qualifier(parent, model, len(models) > 1 and discriminator is None)
+        if qualifier:  # the same table under two variants of its parent, or a union without a tag
+            title = title[:-1] + f" ({qualifier})`"
         out += ["", f"### {title}", ""]
         out += [f"{_doc(model)} {_presence(path, field, array, discriminator, parent)}".strip(), ""]
         out += ["| field | type | default | meaning |", "|---|---|---|---|"]
@@ -267,13 +271,31 @@ def _sections(path: str, field: FieldInfo, parent: str | None = None) -> list[st
             see = None
             if sub is not None:
                 sub_path = f"{path}.{name}"
-                see = _title(sub_path, sub[0]) if len(sub[1]) == 1 else f"the `{sub_path}` variants below"
+                if len(sub[1]) == 1:
+                    q = _qualifier(title, sub[1][0], False)
+                    see = _title(sub_path, sub[0])[:-1] + (f" ({q})`" if q else "`")
+                else:
+                    see = f"the `{sub_path}` variants below"
                 nested.append((sub_path, f))
             out.append(f"| `{name}` | {_cell(_type_text(f.annotation, f.metadata, see=see))} | "
                        f"{_cell(_default_text(f))} | {_cell(f.description or '')} |")
         for sub_path, f in nested:
             out += _sections(sub_path, f, parent=title)
     return out
+
+
+def _qualifier(parent_title: str | None, model, union: bool) -> str:
+    """What tells a nested table's heading from its namesakes: the parent's variant tag (``box``,
+    ``plate``) and, in a union without a tag, the model's own name (``circle``, ``rectangle``)."""
+    parts = []
+    if parent_title:
+        m = re.search(r' = "([^"]+)"', parent_title)
+        if m:
+            parts.append(m.group(1))
+    if union:
+        name = model.__name__
+        parts.append(re.sub(r"Opening$", "", name).lower() or name.lower())
+    return ": ".join(parts)
 
 
 def case_file_reference_markdown() -> str:

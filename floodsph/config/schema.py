@@ -12,6 +12,8 @@ from floodsph.config.errors import CaseConfigError
 from floodsph.physics.constants import DENSITY_DIFFUSION_MODES, VISCOSITY_MODES, smoothing_length, support_layers
 
 G_DEFAULT = 9.81  #: default gravity magnitude [m/s²], along -z (the last axis)
+#: default physics.coef_h in 3D: h = √3·(√3/2)·dx = 1.5·dx (tests/test_three_d.py)
+COEF_H_DEFAULT_3D = math.sqrt(3.0) / 2.0
 POINT_QUANTITIES = ("pressure", "velocity", "density")
 GAUGE_NAME_PATTERN = r"^[A-Za-z0-9_.+-]+$"  #: gauge names name files
 MAX_LATTICE_SPAN = 1e9  #: most particle spacings along one domain axis (a run is refused long before: budget.py)
@@ -101,7 +103,10 @@ class Physics(_Model):
         0.01, ge=0, description="Monaghan artificial-viscosity coefficient α (default 0.01, >= 0); used with "
         'viscosity = "artificial" only (set with a physical viscosity, it is ignored with a warning).',
     )
-    coef_h: float = Field(1.0, gt=0, description="Smoothing-length factor: h = coef_h·√dim·dx (default 1, > 0).")
+    coef_h: float | None = Field(
+        None, gt=0, description="Smoothing-length factor: h = coef_h·√dim·dx (> 0; default 1 in 2D, h = √2·dx as "
+        "the study, and √3/2 in 3D, h = 1.5·dx: about 113 neighbours within 2h instead of 175 at √3·dx, the "
+        "practice of 3D SPH codes, e.g. DualSPHysics' CoefH = 0.866).")
     density_diffusion: Literal[DENSITY_DIFFUSION_MODES] = Field(  # type: ignore[valid-type]
         "fourtakas", description='Density-diffusion term: "none" (the study\'s configuration), "molteni" or '
         '"fourtakas" (default: Fourtakas et al. 2019, which mDBC walls need; docs/validation/walls.md).'
@@ -213,6 +218,49 @@ class FluidPolygon(_Fluid):
             max(p[0] for p in self.vertices), max(p[1] for p in self.vertices)]
 
 
+Vec2 = Annotated[list[float], Field(min_length=2, max_length=2)]  #: a horizontal point or size [x, y] (3D)
+
+
+class FluidCylinder(_Fluid):
+    """[[fluid]] shape = "cylinder": water in a vertical circular cylinder (3D), e.g. a manhole shaft."""
+
+    shape: Literal["cylinder"] = Field(description='"cylinder".')
+    center: Vec2 = Field(description="Axis position [x, y] in m.")
+    radius: float = Field(gt=0, description="Radius in m (> 0).")
+    z_min: float = Field(description="Bottom in m.")
+    z_max: float = Field(description="Top in m (> z_min; the water surface).")
+
+    @model_validator(mode="after")
+    def _extent(self) -> "FluidCylinder":
+        if not self.z_max > self.z_min:
+            raise CaseConfigError([("z_max", f"{self.z_max:g} must be greater than z_min = {self.z_min:g}")])
+        return self
+
+    def bounds(self) -> tuple[list[float], list[float]]:
+        """Bounding box (lower, upper corner) in m."""
+        (x, y), r = self.center, self.radius
+        return [x - r, y - r, self.z_min], [x + r, y + r, self.z_max]
+
+
+class CircleOpening(_Model):
+    """A circular opening of a plate (3D): a manhole."""
+
+    center: Vec2 = Field(description="Centre [x, y] in m.")
+    radius: float = Field(gt=0, description="Radius in m (> 0).")
+
+
+class RectangleOpening(_Model):
+    """A rectangular opening of a plate (3D): a gully or a slot."""
+
+    min: Vec2 = Field(description="Lower corner [x, y] in m.")
+    max: Vec2 = Field(description="Upper corner [x, y] in m (> min).")
+
+    @model_validator(mode="after")
+    def _extent(self) -> "RectangleOpening":
+        _check_max_gt_min(self.min, self.max)
+        return self
+
+
 class Opening(_Model):
     """An opening of a box wall: a segment on one side of the box (2D)."""
 
@@ -265,6 +313,8 @@ class WallBox(_Wall):
     min: Vec = Field(description="Lower corner of the tank interior in m.")
     max: Vec = Field(description="Upper corner of the tank interior in m.")
     open_top: bool = Field(True, description="No lid: walls on the bottom and sides only (default true).")
+    floor: bool = Field(True, description="A bottom band (default true); false leaves the floor to a [[wall]] "
+                        'shape = "plate" with openings (3D: a street with a manhole).')
     openings: list[Opening] = Field(
         default_factory=list,
         description="Segments on the box's bottom, sides or (closed) top where the wall band is left out, "
@@ -314,6 +364,43 @@ class WallSegment(_Wall):
         return self
 
 
+class WallPlate(_Wall):
+    """[[wall]] shape = "plate": a horizontal plate (3D) whose top surface is at z, its layers below: a
+    street bed or a tank floor, with circular or rectangular openings (a manhole, a gully)."""
+
+    shape: Literal["plate"] = Field(description='"plate".')
+    min: Vec2 = Field(description="Lower corner [x, y] of the plate in m.")
+    max: Vec2 = Field(description="Upper corner [x, y] in m (> min).")
+    z: float = Field(description="Height of the top surface in m (the fluid side).")
+    openings: list[Union[CircleOpening, RectangleOpening]] = Field(
+        default_factory=list, description="Where the plate is left out: circles {center = [x, y], radius = r} "
+        "or rectangles {min = [x, y], max = [x, y]} [m] (default []).")
+
+    @model_validator(mode="after")
+    def _extent(self) -> "WallPlate":
+        _check_max_gt_min(self.min, self.max)
+        return self
+
+
+class WallCylinder(_Wall):
+    """[[wall]] shape = "cylinder": a vertical cylindrical shell (3D), fluid inside, its layers outside the
+    radius: a manhole shaft, a round tank, a pipe."""
+
+    shape: Literal["cylinder"] = Field(description='"cylinder".')
+    center: Vec2 = Field(description="Axis position [x, y] in m.")
+    radius: float = Field(gt=0, description="Inner radius in m (> 0; the fluid side).")
+    z_min: float = Field(description="Bottom of the shell in m.")
+    z_max: float = Field(description="Top of the shell in m (> z_min).")
+    bottom: bool = Field(False, description="Close the bottom with a disk of layers below z_min (default false: "
+                         "open, e.g. a shaft over an [[open_boundary]] or meeting a pipe).")
+
+    @model_validator(mode="after")
+    def _extent(self) -> "WallCylinder":
+        if not self.z_max > self.z_min:
+            raise CaseConfigError([("z_max", f"{self.z_max:g} must be greater than z_min = {self.z_min:g}")])
+        return self
+
+
 WALL_CONDITIONS = ("dbc", "mdbc")
 WALL_SLIP_MODES = ("zero", "no_slip", "free_slip")
 
@@ -347,7 +434,12 @@ class SurfaceGauge(_Model):
     kind: Literal["surface"] = Field(description='"surface".')
     name: str = Field(pattern=GAUGE_NAME_PATTERN, description="Unique gauge name (letters, digits, _ . + -; "
                       "it names the gauge's CSV file).")
-    x: float = Field(description="Horizontal position of the vertical line in m (inside the domain).")
+    x: float = Field(description="Horizontal position x of the vertical line in m (inside the domain).")
+    y: float | None = Field(None, description="Its y in m, 3D only (required there; inside the domain).")
+
+    def horizontal(self) -> list[float]:
+        """The line's horizontal coordinates [m]: [x] in 2D, [x, y] in 3D."""
+        return [self.x] if self.y is None else [self.x, self.y]
 
 
 class PointGauge(_Model):
@@ -648,8 +740,10 @@ class Output(_Model):
         0.5, gt=0, lt=1, description="Fluid fraction defining the free surface (default 0.5, in (0, 1)).")
 
 
-FluidBlock = Annotated[Union[FluidBox, FluidPolygon], Field(discriminator="shape")]
-Wall = Annotated[Union[WallBox, WallSegment], Field(discriminator="shape")]
+FluidBlock = Annotated[Union[FluidBox, FluidPolygon, FluidCylinder], Field(discriminator="shape")]
+Wall = Annotated[Union[WallBox, WallSegment, WallPlate, WallCylinder], Field(discriminator="shape")]
+#: the shapes that need a 3D domain
+THREE_D_SHAPES = (FluidCylinder, WallPlate, WallCylinder)
 Gauge = Annotated[Union[SurfaceGauge, PointGauge], Field(discriminator="kind")]
 
 
@@ -713,6 +807,8 @@ class CaseConfig(_Model):
         d = self.dim
         if self.physics.gravity is None:
             self.physics.gravity = [0.0] * (d - 1) + [-G_DEFAULT]
+        if self.physics.coef_h is None:
+            self.physics.coef_h = COEF_H_DEFAULT_3D if d == 3 else 1.0
         for f in self.fluid:
             if f.velocity is None:
                 f.velocity = [0.0] * d
@@ -743,9 +839,15 @@ def wall_band(cfg: CaseConfig, j: int) -> tuple[list[float], list[float]]:
     w, t = cfg.wall[j], cfg.wall_layers(j) * cfg.particles.dx
     if isinstance(w, WallBox):
         hi = [c + t for c in w.max]
+        lo = [c - t for c in w.min]
         if w.open_top:
             hi[-1] = w.max[-1]
-        return [c - t for c in w.min], hi
+        return lo, hi
+    if isinstance(w, WallPlate):
+        return [*w.min, w.z - t], [*w.max, w.z]
+    if isinstance(w, WallCylinder):
+        (x, y), r = w.center, w.radius + t
+        return [x - r, y - r, w.z_min - (t if w.bottom else 0.0)], [x + r, y + r, w.z_max]
     pts = [w.start, w.end] + [[p - t * n for p, n in zip(q, w.normal)] for q in (w.start, w.end)]
     return [min(p[i] for p in pts) for i in range(len(w.start))], [max(p[i] for p in pts) for i in range(len(w.start))]
 
@@ -790,6 +892,10 @@ def _problems(cfg: CaseConfig) -> list[tuple[str, str]]:
         ok = need(f"{p}.velocity", f.velocity)
         if isinstance(f, FluidBox):
             ok = need(f"{p}.min", f.min) and ok
+        elif isinstance(f, FluidCylinder):
+            if d != 3:
+                out.append((p, "cylinder blocks need a 3D domain"))
+                ok = False
         elif d != 2:
             out.append((p, "polygon blocks need a 2D domain"))
             ok = False
@@ -799,6 +905,12 @@ def _problems(cfg: CaseConfig) -> list[tuple[str, str]]:
         p = f"wall[{j}]"
         if isinstance(w, WallBox):
             ok = need(f"{p}.min", w.min)
+            if not w.floor and d != 3:
+                out.append((f"{p}.floor", "a box without its floor needs a 3D domain (in 2D use segment walls)"))
+        elif isinstance(w, (WallPlate, WallCylinder)):
+            ok = d == 3
+            if not ok:
+                out.append((p, f"{w.shape} walls need a 3D domain"))
         elif d != 2:
             out.append((p, "segment walls need a 2D domain"))
             ok = False
@@ -820,8 +932,14 @@ def _problems(cfg: CaseConfig) -> list[tuple[str, str]]:
     for k, gg in enumerate(cfg.gauge):
         p = f"gauge[{k}]"
         if isinstance(gg, SurfaceGauge):
-            if not dom.min[0] <= gg.x <= dom.max[0]:
-                out.append((f"{p}.x", f"{gg.x:g} is outside the domain [{dom.min[0]:g}, {dom.max[0]:g}]"))
+            if d == 3 and gg.y is None:
+                out.append((f"{p}.y", "required in a 3D domain: the line stands at (x, y)"))
+            elif d == 2 and gg.y is not None:
+                out.append((f"{p}.y", "a 2D gauge has x only (the line is vertical)"))
+            else:
+                for a, (axis, c) in enumerate(zip("xy", gg.horizontal())):
+                    if not dom.min[a] <= c <= dom.max[a]:
+                        out.append((f"{p}.{axis}", f"{c:g} is outside the domain [{dom.min[a]:g}, {dom.max[a]:g}]"))
         elif need(f"{p}.position", gg.position) and _outside(gg.position, gg.position, dom):
             out.append((f"{p}.position", f"{_fmt(gg.position)} is outside the domain {domain_txt}"))
     if not out:  # the physics checks need a structurally sound case

@@ -52,7 +52,8 @@ class _Gauge:
         if not _NAME_RE.match(self.name):
             raise ValueError(f"gauge name {self.name!r} must match {_NAME_RE.pattern} (it names a file)")
         if self.kind == "surface":
-            x = np.atleast_1d(np.asarray(_get(spec, "x"), dtype=np.float64))
+            y = _get(spec, "y")  # 3D: the line at (x, y)
+            x = np.atleast_1d(np.asarray(_get(spec, "x") if y is None else [_get(spec, "x"), y], dtype=np.float64))
             if x.size != dim - 1:
                 raise ValueError(f"surface gauge {self.name}: x needs {dim - 1} coordinate(s), got {x.tolist()}")
             self.where = x

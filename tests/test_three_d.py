@@ -1,0 +1,184 @@
+"""3D cases (issue 17, first part): cylinders, plates with openings and shafts, the 3D smoothing length,
+a round tank at rest, a 3D dam break through the command line."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from floodsph.budget import estimate_budget
+from floodsph.case.build import build_case
+from floodsph.cli import main
+from floodsph.config.errors import CaseConfigError
+from floodsph.config.load import config_to_toml, load_case_config, validate_config
+from floodsph.particles import KIND_FLUID, KIND_WALL
+from floodsph.simulation import Simulation
+
+
+def _nearest(a: np.ndarray, b: np.ndarray | None = None, chunk: int = 1500) -> np.ndarray:
+    """Distance from each point of a to its nearest point of b (of a itself, others only)."""
+    same = b is None
+    b = a if same else b
+    out = np.empty(len(a))
+    for i in range(0, len(a), chunk):
+        d = np.sqrt(((a[i:i + chunk, None, :] - b[None, :, :]) ** 2).sum(-1))
+        if same:
+            d[np.arange(d.shape[0]), np.arange(i, i + d.shape[0])] = np.inf
+        out[i:i + chunk] = d.min(axis=1)
+    return out
+
+
+def _street_with_manhole(dx=0.025):
+    """A 1 m × 0.3 m street (plate with a circular opening, box sides without floor) over a shaft."""
+    return {
+        "case": {"name": "street-3d"},
+        "domain": {"min": [-0.15, -0.15, -0.5], "max": [1.15, 0.45, 0.4]},
+        "particles": {"dx": dx}, "walls": {"condition": "dbc"},
+        "time": {"t_end": 0.02, "output_interval": 0.01},
+        "fluid": [{"shape": "box", "min": [0.0, 0.0, 0.0], "max": [0.3, 0.3, 0.2]},
+                  {"shape": "cylinder", "center": [0.7, 0.15], "radius": 0.1, "z_min": -0.3, "z_max": 0.0}],
+        "wall": [{"shape": "plate", "min": [0.0, 0.0], "max": [1.0, 0.3], "z": 0.0,
+                  "openings": [{"center": [0.7, 0.15], "radius": 0.1}]},
+                 {"shape": "cylinder", "center": [0.7, 0.15], "radius": 0.1, "z_min": -0.3, "z_max": 0.0,
+                  "bottom": True},
+                 {"shape": "box", "min": [0.0, 0.0, 0.0], "max": [1.0, 0.3, 0.3], "floor": False}],
+    }
+
+
+def test_a_shaft_under_a_plate_and_box_sides_join_without_gaps_or_doubled_particles():
+    dx = 0.025
+    case = build_case(validate_config(_street_with_manhole(dx)))
+    p = case.particles
+    pos, kind = p.pos[:p.n], p.kind[:p.n]
+    wall, fluid = pos[kind == KIND_WALL], pos[kind == KIND_FLUID]
+    d = _nearest(wall)
+    assert d.min() >= 0.6 * dx - 1e-12  # no doubled particles where the walls meet
+    assert np.median(d) == pytest.approx(dx, rel=1e-9)
+    # no hole in the plate's band around the shaft: every point of the band is within 0.75 dx of a wall particle
+    xs, ys = np.meshgrid(np.linspace(0.5, 0.9, 33), np.linspace(0.0, 0.3, 25), indexing="ij")
+    probes = np.array([[x, y, z] for x, y in zip(xs.ravel(), ys.ravel()) for z in (-0.5 * dx, -1.5 * dx, -2.5 * dx)])
+    probes = probes[np.hypot(probes[:, 0] - 0.7, probes[:, 1] - 0.15) > 0.1]
+    assert _nearest(probes, wall).max() <= 0.75 * dx
+    # the water in the shaft and on the street keeps clear of every wall
+    assert _nearest(fluid, wall).min() > 0.5 * dx
+    shaft = np.hypot(fluid[:, 0] - 0.7, fluid[:, 1] - 0.15) < 0.1
+    assert shaft.sum() == pytest.approx(math.pi * 0.1**2 * 0.3 / dx**3, rel=0.08)
+    budget = estimate_budget(validate_config(_street_with_manhole(dx)))
+    assert budget.particles == pytest.approx(p.n, rel=0.10)
+
+
+def test_cylinder_shell_rings_are_a_particle_spacing_apart_on_every_layer():
+    dx, radius = 0.02, 0.12
+    cfg = validate_config({
+        "case": {"name": "shell"}, "domain": {"min": [-0.25, -0.25, -0.15], "max": [0.25, 0.25, 0.35]},
+        "particles": {"dx": dx}, "walls": {"condition": "dbc"}, "time": {"t_end": 0.01, "output_interval": 0.01},
+        "fluid": [{"shape": "cylinder", "center": [0.0, 0.0], "radius": radius, "z_min": 0.0, "z_max": 0.2}],
+        "wall": [{"shape": "cylinder", "center": [0.0, 0.0], "radius": radius, "z_min": 0.0, "z_max": 0.3}]})
+    p = build_case(cfg).particles
+    wall = p.pos[:p.n][p.kind[:p.n] == KIND_WALL]
+    r = np.hypot(wall[:, 0], wall[:, 1])
+    layers = cfg.wall_layers(0)
+    for k in range(layers):
+        ring = wall[(np.abs(r - (radius + (k + 0.5) * dx)) < 1e-9) & (np.abs(wall[:, 2] - 0.01) < 1e-9)]
+        theta = np.sort(np.arctan2(ring[:, 1], ring[:, 0]))
+        arc = np.diff(np.concatenate([theta, theta[:1] + 2 * np.pi])) * (radius + (k + 0.5) * dx)
+        assert np.allclose(arc, dx, rtol=0.05), k
+    assert len(np.unique(np.round(wall[:, 2], 9))) == round(0.3 / dx)
+
+
+def test_a_round_tank_in_3d_holds_hydrostatic_pressure_within_3_percent():
+    """Still water 0.2 m deep in a cylinder of radius 0.12 m (shell with bottom, DBC), dx = 0.02 m (10
+    layers), the default h = 1.5 dx: after 1.5 s (the start-up oscillation has decayed) the pressure
+    binned by height is ρ0 g (H − z) within 3 % (benchmarks/three_d_smoothing_length.py: +0.6 … +2.0 %).
+    The top bin, which reaches to 2 dx under the surface, is the worst and grows as the tank narrows
+    (more of it within 2h of the curved wall): +3.6 % at radius 0.1 m, +4.5 % at 0.1 m and dx = 0.025 m."""
+    dx, depth = 0.02, 0.2
+    cfg = validate_config({
+        "case": {"name": "round-tank"}, "domain": {"min": [-0.25, -0.25, -0.15], "max": [0.25, 0.25, 0.35]},
+        "particles": {"dx": dx}, "walls": {"condition": "dbc"}, "physics": {"alpha": 0.05},
+        "time": {"t_end": 1.5, "output_interval": 1.5},
+        "fluid": [{"shape": "cylinder", "center": [0.0, 0.0], "radius": 0.12, "z_min": 0.0, "z_max": depth}],
+        "wall": [{"shape": "cylinder", "center": [0.0, 0.0], "radius": 0.12, "z_min": 0.0, "z_max": 0.3,
+                  "bottom": True}]})
+    case = build_case(cfg)
+    assert case.constants.h == pytest.approx(1.5 * dx)
+    sim = Simulation(case)
+    mass0 = sim.particles.fluid_mass()
+    sim.run()
+    sim.refresh_pressure()
+    p = sim.particles
+    f = p.kind[:p.n] == KIND_FLUID
+    z, press = p.pos[:p.n, 2][f], p.press[:p.n][f]
+    for z_lo in np.arange(0.0, depth - 3 * dx, 2 * dx):
+        sel = (z >= z_lo) & (z < z_lo + 2 * dx)
+        assert press[sel].mean() == pytest.approx((1000.0 * 9.81 * (depth - z[sel])).mean(), rel=0.03), z_lo
+    assert z.min() > 0.0 and np.hypot(p.pos[:p.n, 0][f], p.pos[:p.n, 1][f]).max() < 0.12
+    assert p.fluid_mass() == pytest.approx(mass0, rel=1e-12)
+
+
+def test_the_3d_default_smoothing_length_is_one_and_a_half_spacings_and_2d_keeps_the_studys():
+    three = load_case_config("dambreak-dry", overrides=["domain.min=[-0.2,-0.1,-0.2]", "domain.max=[0.8,0.2,0.6]",
+                                                        "fluid.0.min=[0.0,0.0,0.0]", "fluid.0.max=[0.146,0.1,0.292]",
+                                                        "wall.0.min=[0.0,0.0,0.0]", "wall.0.max=[0.584,0.1,0.5]",
+                                                        'walls.condition="dbc"', "fluid.0.velocity=[0.0,0.0,0.0]",
+                                                        "gauge=[]"], dx=0.02)
+    assert three.dim == 3 and three.h == pytest.approx(1.5 * 0.02)
+    assert load_case_config("dambreak-dry", dx=0.02).h == pytest.approx(math.sqrt(2) * 0.02)
+    back = validate_config(__import__("tomllib").loads(config_to_toml(three)))
+    assert back.physics.coef_h == pytest.approx(math.sqrt(3) / 2) and back.h == pytest.approx(three.h)
+
+
+@pytest.mark.parametrize("entry, field, words", [
+    ({"fluid": [{"shape": "cylinder", "center": [0.1, 0.1], "radius": 0.05, "z_min": 0.0, "z_max": 0.1}]},
+     "fluid[0]", "cylinder blocks need a 3D domain"),
+    ({"wall": [{"shape": "plate", "min": [0.0, 0.0], "max": [1.0, 1.0], "z": 0.0}]}, "wall[0]", "plate walls need a 3D"),
+    ({"wall": [{"shape": "box", "min": [0.0, 0.0], "max": [0.4, 0.4], "floor": False}]}, "wall[0].floor", "3D"),
+])
+def test_3d_shapes_in_a_2d_case_are_refused_on_their_field(entry, field, words):
+    cfg = {"case": {"name": "flat"}, "domain": {"min": [-0.1, -0.1], "max": [0.5, 0.5]}, "particles": {"dx": 0.02},
+           "time": {"t_end": 0.1, "output_interval": 0.1}, "fluid": [{"shape": "box", "min": [0.0, 0.0], "max": [0.2, 0.2]}], **entry}
+    with pytest.raises(CaseConfigError) as err:
+        validate_config(cfg)
+    assert any(p == field and words in m for p, m in err.value.problems), err.value.problems
+
+
+def test_a_tiny_3d_dam_break_runs_end_to_end_through_the_command_line(tmp_path, capsys):
+    case = tmp_path / "dam3d.toml"
+    case.write_text("""
+[case]
+name = "dam3d"
+[domain]
+min = [-0.1, -0.1, -0.1]
+max = [0.5, 0.2, 0.3]
+[particles]
+dx = 0.02
+[walls]
+condition = "dbc"
+[time]
+t_end = 0.05
+output_interval = 0.025
+[[fluid]]
+shape = "box"
+min = [0.0, 0.0, 0.0]
+max = [0.1, 0.1, 0.2]
+[[wall]]
+shape = "box"
+min = [0.0, 0.0, 0.0]
+max = [0.4, 0.1, 0.25]
+[[gauge]]
+kind = "surface"
+name = "eta"
+x = 0.05
+y = 0.05
+""")
+    out = tmp_path / "run"
+    assert main(["run", str(case), "--out", str(out), "--no-progress"]) == 0
+    log = capsys.readouterr().out
+    assert "kg/m" not in log and " kg" in log
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "completed" and summary["mass_final_kg"] == pytest.approx(summary["mass_initial_kg"])
+    assert sorted(q.name for q in (out / "vtk").iterdir()) == ["frame_00000.vtu", "frame_00001.vtu", "frame_00002.vtu"]
+    assert (out / "gauges" / "eta.csv").is_file()
