@@ -164,13 +164,20 @@ def _cmd_profile(args) -> int:
     from .analysis.profile import profile_run
 
     try:
-        profile_run(Path(args.run_dir), args.time, n=args.n, csv_path=args.csv,
-                    png_path=args.png, color_by=args.color_by,
-                    method=args.method)
+        if args.grid is not None:
+            from .analysis.profile import surface_grid
+
+            surface_grid(Path(args.run_dir), args.time, args.grid[0], args.grid[1], args.csv, args.png,
+                         method=args.method)
+        else:
+            profile_run(Path(args.run_dir), args.time, n=args.n, csv_path=args.csv,
+                        png_path=args.png, color_by=args.color_by,
+                        method=args.method, y=args.y)
     except (FileNotFoundError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    print(f"profile at t = {args.time:g} s written to {args.csv}" + (f" and {args.png}" if args.png else ""))
+    what = "free-surface grid" if args.grid is not None else "profile"
+    print(f"{what} at t = {args.time:g} s written to {args.csv}" + (f" and {args.png}" if args.png else ""))
     return 0
 
 
@@ -269,6 +276,9 @@ def build_parser() -> argparse.ArgumentParser:
     pr.add_argument("--n", type=positive_int, default=1000, help="number of stations (default 1000)")
     pr.add_argument("--csv", type=output_file, required=True, help="CSV file to write (x_m, eta_m)")
     pr.add_argument("--png", type=output_file, help="also draw the particles with the profile over them")
+    pr.add_argument("--y", type=finite_float, help="3D: the profile along x at this y [m] (default: the tank's middle)")
+    pr.add_argument("--grid", type=positive_int, nargs=2, metavar=("NX", "NY"),
+                    help="3D: η(x, y) on NX × NY stations over the tank instead (CSV x_m,y_m,eta_m; --png: a map)")
     pr.add_argument("--color-by", choices=("pressure", "speed"), default="pressure",
                     help="particle colouring of the picture (default pressure)")
     pr.add_argument("--method", choices=("threshold", "integral"), default="threshold",

@@ -49,7 +49,13 @@ def frame_attrs(case: Case) -> dict:
     boxes = [w for w in case.config.wall if w.shape == "box"]
     if boxes:  # the profile spans the inside of the (first) tank
         x_lo, x_hi = float(boxes[0].min[0]), float(boxes[0].max[0])
-    return {
+    extra = {}
+    if c.dim == 3:  # the (x, y) grid of `floodsph profile --grid` spans the tank too
+        y_lo, y_hi = float(case.domain_min[1]), float(case.domain_max[1])
+        if boxes:
+            y_lo, y_hi = float(boxes[0].min[1]), float(boxes[0].max[1])
+        extra = {"profile_y_min": y_lo, "profile_y_max": y_hi, "profile_y": 0.5 * (y_lo + y_hi)}
+    return {**extra,
         "h": c.h, "dx": c.dx, "c0": c.c0, "rho0": c.rho0,
         "x_min": float(case.domain_min[0]), "x_max": float(case.domain_max[0]),
         "z_min": float(case.domain_min[z_axis]), "z_max": float(case.domain_max[z_axis]),

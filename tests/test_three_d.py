@@ -182,3 +182,16 @@ y = 0.05
     assert summary["status"] == "completed" and summary["mass_final_kg"] == pytest.approx(summary["mass_initial_kg"])
     assert sorted(q.name for q in (out / "vtk").iterdir()) == ["frame_00000.vtu", "frame_00001.vtu", "frame_00002.vtu"]
     assert (out / "gauges" / "eta.csv").is_file()
+    # η(x, y) on a grid at t = 0: the 0.2 m column over x < 0.1 m, the dry bed beyond
+    grid_csv, grid_png = tmp_path / "grid.csv", tmp_path / "grid.png"
+    assert main(["profile", str(out), "--time", "0", "--grid", "20", "5", "--csv", str(grid_csv), "--png",
+                 str(grid_png)]) == 0
+    rows = np.loadtxt(grid_csv, delimiter=",", skiprows=2)
+    assert rows.shape == (100, 3)
+    inner = (rows[:, 0] > 0.03) & (rows[:, 0] < 0.07) & (rows[:, 1] > 0.03) & (rows[:, 1] < 0.07)
+    assert np.all(np.abs(rows[inner, 2] - 0.2) < 0.02)
+    assert np.all(rows[rows[:, 0] > 0.15, 2] < 0.02)
+    assert grid_png.stat().st_size > 5_000
+    line = tmp_path / "line.csv"
+    assert main(["profile", str(out), "--time", "0", "--y", "0.05", "--csv", str(line)]) == 0
+    assert "y=0.05 m" in line.read_text().splitlines()[0]

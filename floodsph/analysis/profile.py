@@ -1,4 +1,4 @@
-"""profile_run: the free-surface profile η(x) of one saved frame, as a CSV (and optionally a PNG)."""
+"""profile_run / surface_grid: the free-surface profile η(x) (η(x, y) on a grid in 3D) of one saved frame, as a CSV (and optionally a PNG)."""
 
 from __future__ import annotations
 
@@ -61,6 +61,8 @@ def profile_parameters(frame: dict, cfg: "CaseConfig | None", dim: int) -> dict[
     }
     if dim == 3:
         p["y"] = first(frame.get("profile_y"), 0.5 * (dmin[1] + dmax[1]) if dmin and dmax else None)
+        p["y_min"] = first(frame.get("profile_y_min"), dmin[1] if dmin else None)
+        p["y_max"] = first(frame.get("profile_y_max"), dmax[1] if dmax else None)
     missing = [k for k, v in p.items() if v is None]
     if missing:
         raise ValueError(
@@ -80,9 +82,11 @@ def profile_run(
     method: str = "threshold",
     threshold: float | None = None,
     tol: float = 1e-6,
+    y: float | None = None,
 ) -> Profile:
     """Free-surface profile of the frame at ``time`` [s] (within ``tol`` [s], else ValueError listing
-    the available times) at ``n`` cell-centred stations over [x_min, x_max].
+    the available times) at ``n`` cell-centred stations over [x_min, x_max]; in 3D along the line at
+    ``y`` [m] (default: the middle of the tank, or of the domain).
 
     Writes ``csv_path`` (default ``run_dir/profiles/eta_t<time>s.csv``): a comment line
     ``# floodsph free-surface profile, run=…, t=… s, threshold=…, method=…, h=… m``, then ``x_m,eta_m``
@@ -98,6 +102,10 @@ def profile_run(
     except RunConfigMissing:  # frames written by floodsph carry every attribute a profile needs
         cfg = None
     p = profile_parameters(frame, cfg, dim)
+    if y is not None:
+        if dim != 3:
+            raise ValueError(f"--y is for a 3D run; {run_dir} is {dim}D (its profile is along x)")
+        p["y"] = float(y)
     thr = p["threshold"] if threshold is None else float(threshold)
     h = p["h"]
     x = stations(p["x_min"], p["x_max"], n)
@@ -120,6 +128,56 @@ def profile_run(
 
         plot_particles_with_profile(frame, x, eta, Path(png_path), color_by=color_by)
     return Profile(x, eta, t_frame, fpath, csv_path, Path(png_path) if png_path else None, thr, method)
+
+
+def surface_grid(run_dir: Path, time: float, nx: int, ny: int, csv_path: Path, png_path: Path | None = None,
+                 method: str = "threshold", tol: float = 1e-6) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """η(x, y) [m] of a 3D run's frame at ``time`` on ``nx`` × ``ny`` cell-centred stations over the
+    tank (or the domain): writes ``csv_path`` (``x_m,y_m,eta_m``, x varying slowest) and, if
+    ``png_path`` is given, a colour map of η.
+    Returns (x, y, eta) with eta of shape (nx, ny)."""
+    run_dir = Path(run_dir)
+    _, t_frame, fpath = frame_at_time(run_dir, time, tol=tol, exact=True)
+    frame = read_frame(fpath)
+    dim = int(frame["dim"])
+    if dim != 3:
+        raise ValueError(f"--grid is for a 3D run; {run_dir} is {dim}D (use the profile along x)")
+    try:
+        cfg = read_run_config(run_dir)
+    except RunConfigMissing:
+        cfg = None
+    p = profile_parameters(frame, cfg, dim)
+    h = p["h"]
+    x, y = stations(p["x_min"], p["x_max"], nx), stations(p["y_min"], p["y_max"], ny)
+    xy = np.column_stack([np.repeat(x, ny), np.tile(y, nx)])
+    eta = free_surface_profile(frame["position"], frame["mass"], frame["density"], frame["kind"], h, dim, xy,
+                               p["z_min"] - 2.0 * h, p["z_max"] + h, p["dx"] / 4.0, p["threshold"], method)
+    lines = [f"# floodsph free-surface grid, run={run_dir.name}, t={t_frame:.9g} s, threshold={p['threshold']:g}, "
+             f"method={method}, h={h:.6g} m, {nx} x {ny} stations", "x_m,y_m,eta_m"]
+    lines += [f"{a:.9g},{b:.9g},{'nan' if math.isnan(e) else f'{e:.9g}'}" for (a, b), e in zip(xy, eta)]
+    atomic_write_text(Path(csv_path), "\n".join(lines) + "\n")
+    grid = eta.reshape(nx, ny)
+    if png_path is not None:
+        import io
+
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
+
+        from floodsph.output.atomic import atomic_write_bytes
+
+        fig = Figure(figsize=(7.0, max(2.5, 7.0 * (p["y_max"] - p["y_min"]) / max(p["x_max"] - p["x_min"], 1e-9) + 1.2)))
+        FigureCanvasAgg(fig)
+        ax = fig.add_subplot()
+        mesh = ax.pcolormesh(x, y, grid.T, shading="nearest", cmap="viridis")
+        fig.colorbar(mesh, ax=ax, label="free surface η [m]")
+        ax.set_aspect("equal")
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        ax.set_title(f"{run_dir.name}: η(x, y) at t = {t_frame:.4g} s")
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=110)
+        atomic_write_bytes(Path(png_path), buf.getvalue())
+    return x, y, grid
 
 
 def read_profile_csv(path: Path) -> tuple[str, np.ndarray, np.ndarray]:
