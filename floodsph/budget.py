@@ -106,7 +106,8 @@ def particle_estimate(cfg: CaseConfig) -> tuple[float, float, float]:
                 wall += math.pi * (w.radius + layers * dx) ** 2 / dx**2 * layers
         else:
             wall += max(1.0, _rint(math.dist(w.start, w.end) / dx)) * layers
-    buffer = sum(max(1.0, _rint(o.length / dx)) * cfg.zone_layers(i) for i, o in enumerate(cfg.open_boundary))
+    buffer = sum((max(1.0, _rint(o.length / dx)) if o.center is None else o.measure / dx**2) * cfg.zone_layers(i)
+                 for i, o in enumerate(cfg.open_boundary))
     return fluid, wall, buffer
 
 

@@ -245,7 +245,7 @@ def test_walls_lining_a_buffer_carry_its_density():
     p.rho[:n][wall] = 1020.0
     a = pack_zones(case.zones, 2)
     set_lining_wall_density(p.pos, p.rho, p.kind, p.zone, n, a.origin, a.tangent, a.normal, a.length,
-                            a.width, 2.0 * h)
+                            a.width, 2.0 * h, a.tangent2, a.shape, a.half_a, a.half_b)
     x, z = p.pos[:n, 0], p.pos[:n, 1]
     width = case.zones[0].width
     lining = wall & (z < 0.0) & (z >= -width) & (x >= 0.25 - 2 * h) & (x <= 0.35 + 2 * h)

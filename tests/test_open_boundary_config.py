@@ -364,7 +364,7 @@ def test_a_normal_out_of_the_domain_or_a_buffer_outside_it_is_refused():
     assert_problem(problems_of(data), "open_boundary[0].normal", "points out of the domain", "outside the domain")
 
 
-def test_duplicate_zone_names_and_3d_zones_or_openings_are_refused():
+def test_duplicate_zone_names_3d_segment_zones_and_3d_box_openings_are_refused():
     data = slot_case()
     data["open_boundary"].append(dict(data["open_boundary"][0]))
     assert_problem(problems_of(data), "open_boundary[1].name", "duplicate name 'slot'")
@@ -373,7 +373,7 @@ def test_duplicate_zone_names_and_3d_zones_or_openings_are_refused():
     data.update(domain={"min": [-0.2, -0.2, -0.2], "max": [1.2, 0.3, 0.6]})
     data["fluid"] = [{"shape": "box", "min": [0, 0, 0], "max": [1.0, 0.1, 0.1]}]
     data["wall"] = []
-    assert_problem(problems_of(data), "open_boundary[0]", "need a 2D domain", "3D is not supported yet")
+    assert_problem(problems_of(data), "open_boundary[0].center", "a 3D open boundary is a planar opening")
     data["wall"] = [{"shape": "box", "min": [0, 0, 0], "max": [1.0, 0.1, 0.3],
                      "openings": [{"start": [0.45, 0.0, 0.0], "end": [0.55, 0.0, 0.0]}]}]
     assert_problem(problems_of(data), "wall[0].openings", "need a 2D box")

@@ -14,7 +14,7 @@ from floodsph.case.build import build_case
 from floodsph.cli import main
 from floodsph.config.errors import CaseConfigError
 from floodsph.config.load import config_to_toml, load_case_config, validate_config
-from floodsph.particles import KIND_FLUID, KIND_WALL
+from floodsph.particles import KIND_BUFFER, KIND_FLUID, KIND_WALL
 from floodsph.simulation import Simulation
 
 
@@ -195,3 +195,67 @@ y = 0.05
     line = tmp_path / "line.csv"
     assert main(["profile", str(out), "--time", "0", "--y", "0.05", "--csv", str(line)]) == 0
     assert "y=0.05 m" in line.read_text().splitlines()[0]
+
+
+def _disk_inlet_case(**zone):
+    dx = 0.02
+    return {
+        "case": {"name": "disk-inlet"}, "domain": {"min": [-0.1, -0.1, -0.15], "max": [0.5, 0.5, 0.5]},
+        "particles": {"dx": dx}, "walls": {"condition": "dbc"}, "physics": {"alpha": 0.05},
+        "time": {"t_end": 0.6, "output_interval": 0.032},
+        "fluid": [{"shape": "box", "min": [0.0, 0.0, 0.0], "max": [0.4, 0.4, 0.1]}],
+        "wall": [{"shape": "plate", "min": [0.0, 0.0], "max": [0.4, 0.4], "z": 0.0,
+                  "openings": [{"center": [0.2, 0.2], "radius": 0.05}]},
+                 {"shape": "box", "min": [0.0, 0.0, 0.0], "max": [0.4, 0.4, 0.4], "floor": False}],
+        "open_boundary": [{"name": "disk", "kind": "inlet", "center": [0.2, 0.2, 0.0], "radius": 0.05,
+                           "normal": [0.0, 0.0, 1.0], "velocity": {"mode": "flow_rate", "q": 0.002,
+                                                                    "direction": [0.0, 0.0, 1.0]},
+                           "density": {"mode": "hydrostatic", "water_level": 0.1}, **zone}],
+    }
+
+
+def test_a_3d_disk_inlet_under_a_plate_opening_delivers_rho_q_t():
+    """A disk inlet of radius 0.05 m in a plate's manhole opening, flow rate 0.002 m³/s: over whole layer
+    periods it delivers ρ0 Q within 1 %, its buffer keeps its particles and the mass book is exact. The
+    16 buffer columns carry 0.0064 m² (the disk is 0.00785 m²): the speed is set from the columns' area."""
+    case = build_case(validate_config(_disk_inlet_case()))
+    zone = case.zones[0]
+    columns = np.count_nonzero(case.particles.kind[:case.particles.n] == KIND_BUFFER) // 3  # 3 layers
+    assert columns == 16 and zone.velocity_at(0.0)[2] == pytest.approx(0.002 / (columns * 0.02**2))
+    sim = Simulation(case)
+    rows = []
+    sim.on_frame.append(lambda i, t, p: rows.append((t, sim.mass_in_kg, p.fluid_mass(),
+                                                     np.count_nonzero(p.kind[:p.n] == KIND_BUFFER))))
+    sim.run()
+    t, m_in, fluid, buffers = np.array(rows).T
+    period = 0.02 / zone.velocity_at(0.0)[2]  # one layer crosses every dx / v = 0.064 s
+    i0, i1 = np.searchsorted(t, 2 * period - 1e-9), np.searchsorted(t, 8 * period - 1e-9)
+    assert (m_in[i1] - m_in[i0]) / (t[i1] - t[i0]) == pytest.approx(1000.0 * 0.002, rel=0.01)
+    assert set(buffers) == {48}
+    assert np.max(np.abs(fluid - fluid[0] - m_in)) < 1e-9 * fluid[0]
+
+
+@pytest.mark.parametrize("zone, field, words", [
+    ({"density": {"mode": "extrapolated"}}, "open_boundary[0].density", "2D only"),
+    ({"radius": None, "half_sizes": None}, "open_boundary[0].radius", "exactly one of radius"),
+    ({"start": [0.15, 0.2, 0.0]}, "open_boundary[0].center", "not both"),
+    ({"center": None, "radius": None, "start": [0.15, 0.2, 0.0], "end": [0.25, 0.2, 0.0]},
+     "open_boundary[0].center", "planar opening"),
+])
+def test_a_3d_open_boundary_is_a_planar_opening_with_imposed_modes(zone, field, words):
+    cfg = _disk_inlet_case(**zone)
+    cfg["open_boundary"][0] = {k: v for k, v in cfg["open_boundary"][0].items() if v is not None}
+    with pytest.raises(CaseConfigError) as err:
+        validate_config(cfg)
+    assert any(p == field and words in m for p, m in err.value.problems), err.value.problems
+
+
+def test_a_rectangular_3d_opening_fills_its_buffer_on_the_plane_lattice():
+    cfg = _disk_inlet_case(radius=None, half_sizes=[0.04, 0.02])
+    cfg["wall"][0]["openings"] = [{"min": [0.16, 0.18], "max": [0.24, 0.22]}]
+    case = build_case(validate_config({**cfg, "open_boundary": [
+        {k: v for k, v in cfg["open_boundary"][0].items() if v is not None}]}))
+    p = case.particles
+    buf = p.pos[:p.n][p.kind[:p.n] == KIND_BUFFER]
+    assert len(buf) == 4 * 2 * 3  # 0.08 m × 0.04 m at dx = 0.02 m, 3 layers
+    assert np.all(np.abs(buf[:, 0] - 0.2) < 0.04) and np.all(np.abs(buf[:, 1] - 0.2) < 0.02) and np.all(buf[:, 2] < 0)

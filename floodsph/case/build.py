@@ -17,6 +17,7 @@ from floodsph.config.schema import (
     DensityPressure,
     FluidBox,
     FluidCylinder,
+    VelocityFlowRate,
     WallBox,
     WallCylinder,
     WallPlate,
@@ -32,9 +33,13 @@ from floodsph.physics.zones import (
     DENSITY_EXTRAPOLATED,
     DENSITY_HYDROSTATIC,
     DENSITY_IMPOSED,
+    SHAPE_DISK,
+    SHAPE_RECTANGLE,
+    SHAPE_SEGMENT,
     VELOCITY_EXTRAPOLATED,
     VELOCITY_IMPOSED,
     OpenBoundaryZone,
+    plane_axes,
 )
 
 #: spare particle slots allocated beyond the initial count when the case has open boundaries
@@ -152,24 +157,50 @@ def _in_wall(cfg: CaseConfig, j: int, pos: np.ndarray) -> np.ndarray:
 
 
 def zone_geometry(cfg: CaseConfig, i: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, int, float]:
-    """(origin, tangent, normal, length [m], layers, width [m]) of open boundary ``i``."""
+    """(origin, tangent, normal, length [m], layers, width [m]) of open boundary ``i``: a 2D segment
+    from its start; a 3D planar opening from its centre, tangent its first in-plane axis
+    (:func:`zone_plane`), length its extent along it."""
     o = cfg.open_boundary[i]
+    layers = cfg.zone_layers(i)
+    if o.center is not None:
+        t1, _ = plane_axes(o.normal)
+        return (np.asarray(o.center, float), np.asarray(t1), np.asarray(o.normal, float), o.length, layers,
+                layers * cfg.particles.dx)
     origin, end = np.asarray(o.start, float), np.asarray(o.end, float)
     length = float(np.linalg.norm(end - origin))
-    layers = cfg.zone_layers(i)
     return origin, (end - origin) / length, np.asarray(o.normal, float), length, layers, layers * cfg.particles.dx
 
 
+def zone_plane(cfg: CaseConfig, i: int) -> tuple[int, np.ndarray | None, float, float]:
+    """(SHAPE_* code, second in-plane axis, half_a, half_b [m]) of open boundary ``i`` (a segment in 2D)."""
+    o = cfg.open_boundary[i]
+    if o.center is None:
+        return SHAPE_SEGMENT, None, 0.0, 0.0
+    _, t2 = plane_axes(o.normal)
+    if o.radius is not None:
+        return SHAPE_DISK, np.asarray(t2), float(o.radius), float(o.radius)
+    return SHAPE_RECTANGLE, np.asarray(t2), float(o.half_sizes[0]), float(o.half_sizes[1])
+
+
 def buffer_positions(cfg: CaseConfig, i: int) -> np.ndarray:
-    """Initial buffer particle positions [m] of open boundary ``i``: origin + (i+½)(length/n_t)·tangent
-    − (k+½)·dx·normal, n_t = max(1, round(length/dx)), k < layers."""
+    """Initial buffer particle positions [m] of open boundary ``i``: in 2D origin + (i+½)(length/n_t)·tangent
+    − (k+½)·dx·normal, n_t = max(1, round(length/dx)), k < layers; in 3D the planar lattice of
+    :func:`geometry.plane_lattice`."""
     origin, tangent, normal, length, layers, _ = zone_geometry(cfg, i)
+    shape, t2, half_a, half_b = zone_plane(cfg, i)
+    if shape != SHAPE_SEGMENT:
+        return geo.plane_lattice(origin, tangent, t2, normal, half_a, half_b, shape == SHAPE_DISK,
+                                 cfg.particles.dx, layers)
     return geo.segment_lattice(origin, tangent, normal, length, cfg.particles.dx, layers)
 
 
 def _in_buffer(cfg: CaseConfig, i: int, pos: np.ndarray) -> np.ndarray:
     """Mask of points strictly inside the buffer band of open boundary ``i`` (tolerance 1e-6·dx)."""
     origin, tangent, normal, length, _, width = zone_geometry(cfg, i)
+    shape, t2, half_a, half_b = zone_plane(cfg, i)
+    if shape != SHAPE_SEGMENT:
+        return geo.in_plane_band_behind(pos, origin, tangent, t2, normal, half_a, half_b, shape == SHAPE_DISK,
+                                        width, cfg.particles.dx)
     return geo.in_band_behind(pos, origin, tangent, normal, length, width, cfg.particles.dx)
 
 
@@ -180,7 +211,11 @@ def resolve_zone(cfg: CaseConfig, i: int, B: float, wave_speed: float = 0.0) -> 
     gravity; on by default for an outlet with an imposed density and an extrapolated velocity)."""
     o, ph, dim = cfg.open_boundary[i], cfg.physics, cfg.dim
     origin, tangent, normal, length, layers, width = zone_geometry(cfg, i)
+    shape, t2, half_a, half_b = zone_plane(cfg, i)
     rows = o.velocity_rows()
+    if shape != SHAPE_SEGMENT and isinstance(o.velocity, VelocityFlowRate):  # 3D: the lattice's own area
+        columns = len(buffer_positions(cfg, i)) // layers
+        rows = [[0.0, *(c * o.measure / (columns * cfg.particles.dx**2) for c in rows[0][1:])]]
     if rows is None:
         vmode, table = VELOCITY_EXTRAPOLATED, np.zeros((1, 1 + dim))
     else:
@@ -203,7 +238,8 @@ def resolve_zone(cfg: CaseConfig, i: int, B: float, wave_speed: float = 0.0) -> 
                             normal=normal, length=length, layers=layers, width=width, tracer=cfg.zone_tracer(i),
                             velocity_mode=vmode, velocity_table=table, density_mode=dmode,
                             density_value=float(value), water_level=level,
-                            feedback_speed=float(wave_speed) if feedback else 0.0, kind=o.kind)
+                            feedback_speed=float(wave_speed) if feedback else 0.0, kind=o.kind,
+                            shape=shape, tangent2=t2, half_a=half_a, half_b=half_b)
 
 
 def _check(cfg: CaseConfig, fluids: list[np.ndarray], walls: list[np.ndarray],

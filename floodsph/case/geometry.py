@@ -279,6 +279,31 @@ def segment_lattice(origin, tangent, normal, length: float, dx: float, layers: i
     return np.concatenate([along - (k + 0.5) * dx * normal for k in range(layers)])
 
 
+def plane_lattice(center, t1, t2, normal, half_a: float, half_b: float, disk: bool, dx: float, layers: int) -> np.ndarray:
+    """Buffer lattice of a planar opening (3D) [m]: in-plane points center + (i + ½)·dx·t1 + (j + ½)·dx·t2
+    symmetric about the centre, inside the disk of radius half_a (``disk``) or the rectangle
+    |s1| ≤ half_a, |s2| ≤ half_b; layer k at (k + ½)·dx behind the plane (opposite to ``normal``)."""
+    center, t1, t2, normal = (np.asarray(x, float) for x in (center, t1, t2, normal))
+    ma, mb = int(np.ceil(half_a / dx)), int(np.ceil((half_a if disk else half_b) / dx))
+    sa, sb = (np.arange(-ma, ma) + 0.5) * dx, (np.arange(-mb, mb) + 0.5) * dx
+    s1, s2 = (g.ravel() for g in np.meshgrid(sa, sb, indexing="ij"))
+    tol = TOL * dx
+    keep = (s1**2 + s2**2 < half_a**2 - tol) if disk else ((np.abs(s1) < half_a - tol) & (np.abs(s2) < half_b - tol))
+    plane = center + s1[keep, None] * t1 + s2[keep, None] * t2
+    return np.concatenate([plane - (k + 0.5) * dx * normal for k in range(layers)])
+
+
+def in_plane_band_behind(pos: np.ndarray, center, t1, t2, normal, half_a: float, half_b: float, disk: bool,
+                         width: float, dx: float) -> np.ndarray:
+    """Mask of points strictly inside the band behind a planar opening (3D), shrunk by 1e-6·dx."""
+    center, t1, t2, normal = (np.asarray(x, float) for x in (center, t1, t2, normal))
+    tol = TOL * dx
+    rel = pos - center
+    s1, s2, d = rel @ t1, rel @ t2, rel @ normal
+    inside = (s1**2 + s2**2 < half_a**2 - tol) if disk else ((np.abs(s1) < half_a - tol) & (np.abs(s2) < half_b - tol))
+    return inside & (d < -tol) & (d > -width + tol)
+
+
 def in_band_behind(pos: np.ndarray, origin, tangent, normal, length: float, width: float, dx: float) -> np.ndarray:
     """Mask of points strictly inside the band behind a segment (shrunk by 1e-6·dx):
     0 < (x − origin)·tangent < length and −width < (x − origin)·normal < 0."""

@@ -498,8 +498,9 @@ class VelocityFlowRate(_Model):
     """Open-boundary velocity ``mode = "flow_rate"``: a uniform velocity carrying a given discharge."""
 
     mode: Literal["flow_rate"] = Field(description='"flow_rate".')
-    q: float = Field(gt=0, description="Discharge through the segment in m²/s (per metre of out-of-plane width, "
-                     "> 0): speed = q / (length · |direction·normal|), so that q = |v·normal| · length.")
+    q: float = Field(gt=0, description="Discharge through the opening (> 0): in 2D m²/s per metre of out-of-plane "
+                     "width, speed = q / (length · |direction·normal|); in 3D m³/s, speed = q / (the buffer "
+                     "lattice's area · |direction·normal|), the area the particles carry.")
     direction: Vec = Field(description="Direction of the velocity (required: a flow rate needs a velocity "
                            "direction; normalised on load, not parallel to the boundary).",
                            json_schema_extra={"missing": 'required for mode "flow_rate": a flow rate needs a '
@@ -561,8 +562,8 @@ DensityBC = Annotated[Union[DensityImposed, DensityHydrostatic, DensityPressure,
 
 
 class OpenBoundary(_Model):
-    """[[open_boundary]]: an inlet, outlet or manhole (after Tafuni et al. 2018; 2D): a segment with a
-    buffer of particle layers behind it, on the side opposite to ``normal``.
+    """[[open_boundary]]: an inlet, outlet or manhole (after Tafuni et al. 2018): a segment (2D) or a planar
+    disk or rectangle (3D) with a buffer of particle layers behind it, on the side opposite to ``normal``.
 
     Buffer particles carry the imposed or extrapolated velocity and density; inlet particles
     become fluid (with the inlet's tracer) when they cross the segment, fluid entering an outlet
@@ -575,9 +576,15 @@ class OpenBoundary(_Model):
     kind: Literal["inlet", "outlet", "manhole"] = Field(
         description='"inlet", "outlet" or "manhole" (two-way: the sign of the imposed velocity along the '
         'normal chooses the direction; set by [[coupling.manhole]] when coupled).')
-    start: Vec = Field(description="First end point of the boundary segment in m.")
-    end: Vec = Field(description="Second end point in m (≠ start).")
-    normal: Vec = Field(description="Unit normal into the fluid, perpendicular to end − start (within 1e-6 "
+    start: Vec | None = Field(None, description="2D: first end point of the boundary segment in m (required in 2D).")
+    end: Vec | None = Field(None, description="2D: second end point in m (≠ start).")
+    center: Vec | None = Field(None, description="3D: centre [x, y, z] of the planar opening in m (required in 3D, "
+                               "with radius or half_sizes).")
+    radius: float | None = Field(None, gt=0, description="3D: a disk of this radius in m (> 0).")
+    half_sizes: Annotated[list[float], Field(min_length=2, max_length=2)] | None = Field(
+        None, description="3D: a rectangle of these half-sizes [a, b] in m (> 0) along its two in-plane axes: "
+        "the first is x projected onto the plane (y where the normal is along x), the second normal × first.")
+    normal: Vec = Field(description="Unit normal into the fluid, perpendicular to end − start in 2D (within 1e-6 "
                         "relative); normalised on load.")
     layers: int | None = Field(
         None, ge=1, description="Buffer layers behind the segment (default ceil(2h/dx); layers·dx must be >= the "
@@ -600,17 +607,37 @@ class OpenBoundary(_Model):
 
     @model_validator(mode="after")
     def _geometry(self) -> "OpenBoundary":
-        if len(self.end) != len(self.start) or len(self.normal) != len(self.start):
-            raise CaseConfigError([("", "start, end and normal must have the same number of components")])
-        t = [b - a for a, b in zip(self.start, self.end)]
-        lt, ln = math.sqrt(sum(c * c for c in t)), math.sqrt(sum(c * c for c in self.normal))
         problems = []
-        if lt == 0:
-            problems.append(("end", "equals start (zero-length segment)"))
-        if ln == 0:
-            problems.append(("normal", "is the zero vector"))
-        elif lt and abs(sum(a * b for a, b in zip(t, self.normal))) > 1e-6 * lt * ln:
-            problems.append(("normal", f"{_fmt(self.normal)} is not perpendicular to end - start = {_fmt(t)}"))
+        ln = math.sqrt(sum(c * c for c in self.normal))
+        if self.center is not None:  # 3D: a planar disk or rectangle
+            if self.start is not None or self.end is not None:
+                raise CaseConfigError([("center", "give a segment (start, end: 2D) or a planar opening (center with "
+                                        "radius or half_sizes: 3D), not both")])
+            if len(self.center) != 3 or len(self.normal) != 3:
+                raise CaseConfigError([("center", "center and normal of a planar opening need 3 components [x, y, z]")])
+            if (self.radius is None) == (self.half_sizes is None):
+                raise CaseConfigError([("radius", "a planar opening needs exactly one of radius (a disk) and "
+                                        "half_sizes (a rectangle)")])
+            if self.half_sizes is not None and not all(c > 0 for c in self.half_sizes):
+                problems.append(("half_sizes", f"{_fmt(self.half_sizes)}: both must be > 0"))
+            if ln == 0:
+                problems.append(("normal", "is the zero vector"))
+        else:
+            if self.start is None or self.end is None:
+                raise CaseConfigError([("start", "required: a segment start and end (2D), or a planar opening's "
+                                        "center with radius or half_sizes (3D)")])
+            if self.radius is not None or self.half_sizes is not None:
+                raise CaseConfigError([("radius", "radius and half_sizes belong to a planar opening (center, 3D)")])
+            if len(self.end) != len(self.start) or len(self.normal) != len(self.start):
+                raise CaseConfigError([("", "start, end and normal must have the same number of components")])
+            t = [b - a for a, b in zip(self.start, self.end)]
+            lt = math.sqrt(sum(c * c for c in t))
+            if lt == 0:
+                problems.append(("end", "equals start (zero-length segment)"))
+            if ln == 0:
+                problems.append(("normal", "is the zero vector"))
+            elif lt and abs(sum(a * b for a, b in zip(t, self.normal))) > 1e-6 * lt * ln:
+                problems.append(("normal", f"{_fmt(self.normal)} is not perpendicular to end - start = {_fmt(t)}"))
         if self.kind == "inlet" and self.velocity is None:
             problems.append(("velocity", 'required for an inlet (e.g. {mode = "imposed", value = [0.0, 1.0]})'))
         if self.kind == "outlet" and self.density is None:
@@ -638,12 +665,25 @@ class OpenBoundary(_Model):
 
     @property
     def length(self) -> float:
-        """Segment length [m]."""
+        """Segment length [m] (2D); a planar opening's extent along its first axis (3D)."""
+        if self.center is not None:
+            return 2.0 * (self.radius if self.radius is not None else self.half_sizes[0])
         return math.sqrt(sum((b - a) ** 2 for a, b in zip(self.start, self.end)))
 
     @property
+    def measure(self) -> float:
+        """What a flow rate is spread over: the segment's length [m] in 2D, the opening's area [m²] in 3D."""
+        if self.center is None:
+            return self.length
+        if self.radius is not None:
+            return math.pi * self.radius**2
+        return 4.0 * self.half_sizes[0] * self.half_sizes[1]
+
+    @property
     def midpoint(self) -> list[float]:
-        """Segment midpoint [m]."""
+        """Segment midpoint, or the planar opening's centre [m]."""
+        if self.center is not None:
+            return list(self.center)
         return [(a + b) / 2 for a, b in zip(self.start, self.end)]
 
     def velocity_rows(self) -> list[list[float]] | None:
@@ -653,7 +693,7 @@ class OpenBoundary(_Model):
             return v.rows()
         if isinstance(v, VelocityFlowRate):
             dn = abs(sum(a * b for a, b in zip(v.direction, self.normal)))
-            speed = v.q / (self.length * dn)
+            speed = v.q / (self.measure * dn)
             return [[0.0, *(speed * c for c in v.direction)]]
         return None
 
@@ -760,7 +800,8 @@ class CaseConfig(_Model):
     walls: Walls = Field(default_factory=Walls, description="[walls] section: the wall boundary condition "
                          "(defaults apply).")
     open_boundary: list[OpenBoundary] = Field(
-        default_factory=list, description="[[open_boundary]] inlets and outlets (default none; 2D only).")
+        default_factory=list, description="[[open_boundary]] inlets, outlets and manholes (default none; in 3D "
+        "planar openings with imposed modes).")
     gauge: list[Gauge] = Field(default_factory=list, description="[[gauge]] entries (default none).")
     output: Output = Field(default_factory=Output, description="[output] section (defaults apply).")
     coupling: Coupling | None = Field(None, description="[coupling] section: a SWMM sewer network exchanging water "
@@ -1011,8 +1052,12 @@ def _open_boundary_problems(cfg: CaseConfig) -> list[tuple[str, str]]:
     out += _duplicate_names(cfg.open_boundary, "open_boundary")
     for i, o in enumerate(cfg.open_boundary):
         p = f"open_boundary[{i}]"
-        if d != 2:
-            out.append((p, f"open boundaries need a 2D domain (this one is {d}D; 3D is not supported yet)"))
+        if d == 3:
+            out += _open_boundary_problems_3d(cfg, i, o, p)
+            continue
+        if o.center is not None:
+            out.append((f"{p}.center", "a planar opening (center with radius or half_sizes) needs a 3D domain; in "
+                        "2D give the segment start and end"))
             continue
         if len(o.start) != d:
             out.append((f"{p}.start", f"expected {d} components (one per axis of the {d}D domain), got {len(o.start)}"))
@@ -1063,6 +1108,51 @@ def _open_boundary_problems(cfg: CaseConfig) -> list[tuple[str, str]]:
                     out.append((f"{p}.velocity", f"{_fmt(r[1:])} m/s (t = {r[0]:g} s) points out of the fluid "
                                 f"(v·normal = {vn:g} m/s): an inlet's velocity must not leave the fluid"))
                     break
+    return out
+
+
+def _open_boundary_problems_3d(cfg: CaseConfig, i: int, o: OpenBoundary, p: str) -> list[tuple[str, str]]:
+    """The 3D checks of open boundary ``i``: a planar opening, imposed modes only (extrapolation at ghost
+    nodes needs the 4×4 system, not written yet), a buffer band inside the domain, a normal into the fluid."""
+    from floodsph.physics.zones import plane_axes
+
+    out = []
+    dx, dom = cfg.particles.dx, cfg.domain
+    if o.center is None:
+        return [(f"{p}.center", "a 3D open boundary is a planar opening: give center, normal and radius (a disk) "
+                 "or half_sizes (a rectangle) instead of start and end")]
+    for what, mode in (("velocity", getattr(o.velocity, "mode", None)), ("density", getattr(o.density, "mode", None))):
+        if mode == "extrapolated":
+            out.append((f"{p}.{what}", f'"extrapolated" is 2D only for now (the 3D ghost-node system is not written): '
+                        f"give the {what} (velocity: imposed or flow_rate; density: imposed, pressure or hydrostatic)"))
+    vel = o.velocity
+    if isinstance(vel, VelocityImposed):
+        comps = len(vel.value) if vel.value is not None else len(vel.table[0]) - 1
+        if comps != 3:
+            out.append((f"{p}.velocity", f"expected 3 velocity components [vx, vy, vz], got {comps}"))
+    if isinstance(vel, VelocityFlowRate) and len(vel.direction) != 3:
+        out.append((f"{p}.velocity.direction", f"expected 3 components, got {len(vel.direction)}"))
+    extent = o.radius if o.radius is not None else min(o.half_sizes)
+    if 2 * extent < dx:
+        out.append((p, f"the opening ({2 * extent:g} m across) is narrower than dx = {dx:g} m: it has no buffer column"))
+    layers = cfg.zone_layers(i)
+    if (why := thin_layers(layers, dx, cfg.h)):
+        out.append((f"{p}.layers", why))
+    if out:
+        return out
+    width = layers * dx
+    t1, t2 = plane_axes(o.normal)
+    a, b = (o.radius, o.radius) if o.radius is not None else tuple(o.half_sizes)
+    corners = [[c + sa * a * u + sb * b * v - sw * width * n for c, u, v, n in zip(o.center, t1, t2, o.normal)]
+               for sa in (-1, 1) for sb in (-1, 1) for sw in (0, 1)]
+    lo = [min(q[k] for q in corners) for k in range(3)]
+    hi = [max(q[k] for q in corners) for k in range(3)]
+    if (miss := _outside(lo, hi, dom, "buffer band ")):
+        out.append((p, f"its buffer band ({layers} layers, {width:g} m behind the opening) reaches outside the domain "
+                    f"{_fmt(dom.min)}–{_fmt(dom.max)} ({miss}); the domain must include the buffer"))
+    front = zone_front_point(o, dx)
+    if _outside(front, front, dom):
+        out.append((f"{p}.normal", zone_normal_problem(o, front, f"outside the domain {_fmt(dom.min)}–{_fmt(dom.max)}")))
     return out
 
 

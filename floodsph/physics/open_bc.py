@@ -29,6 +29,8 @@ from .outflow import OutflowFeedback
 from .zones import (
     DENSITY_HYDROSTATIC,
     DENSITY_IMPOSED,
+    SHAPE_DISK,
+    SHAPE_SEGMENT,
     VELOCITY_IMPOSED,
     OpenBoundaryZone,
     pack_zones,
@@ -44,6 +46,20 @@ def _zone_coordinate(pos, a, origin, axis, zi):
     for k in range(pos.shape[1]):
         s += (pos[a, k] - origin[zi, k]) * axis[zi, k]
     return s
+
+
+@njit(inline="always", cache=True)
+def _in_opening(pos, a, origin, tangent, tangent2, length, shape, half_a, half_b, zi, reach):
+    """True if particle a lies within ``reach`` [m] of zone zi's opening, measured in its plane: the
+    segment 0 ≤ s ≤ length (2D), the disk r ≤ radius or the rectangle |s1| ≤ a, |s2| ≤ b (3D)."""
+    s1 = _zone_coordinate(pos, a, origin, tangent, zi)
+    if shape[zi] == SHAPE_SEGMENT:
+        return -reach <= s1 <= length[zi] + reach
+    s2 = _zone_coordinate(pos, a, origin, tangent2, zi)
+    if shape[zi] == SHAPE_DISK:
+        r = half_a[zi] + reach
+        return s1 * s1 + s2 * s2 <= r * r
+    return abs(s1) <= half_a[zi] + reach and abs(s2) <= half_b[zi] + reach
 
 
 @njit(parallel=True, cache=True)
@@ -68,7 +84,8 @@ def set_imposed_quantities(pos, vel, rho, kind, zone, n, zone_vel, vel_mode, rho
 
 
 @njit(parallel=True, cache=True)
-def set_lining_wall_density(pos, rho, kind, zone, n, origin, tangent, normal, length, width, reach):
+def set_lining_wall_density(pos, rho, kind, zone, n, origin, tangent, normal, length, width, reach,
+                            tangent2, shape, half_a, half_b):
     """Wall particles lining a buffer (behind the boundary line, within ``reach`` of the opening's
     ends) take the mean density of that zone's buffer particles: the walls of the inlet/outlet
     pipe carry the buffer's pressure instead of a density pumped up by buffer particles sliding
@@ -88,15 +105,15 @@ def set_lining_wall_density(pos, rho, kind, zone, n, origin, tangent, normal, le
                 continue
             d = _zone_coordinate(pos, a, origin, normal, zi)
             if d < 0.0 and d >= -width[zi]:
-                s = _zone_coordinate(pos, a, origin, tangent, zi)
-                if -reach <= s <= length[zi] + reach:
+                if _in_opening(pos, a, origin, tangent, tangent2, length, shape, half_a, half_b, zi, reach):
                     rho[a] = total[zi] / count[zi]
                     break
 
 
 @njit(cache=True)
 def update_buffers(pos, vel, rho, mass, kind, zone, tracer, ident, n, next_id,
-                   origin, tangent, normal, length, width, is_inlet, zone_tracer, mass_in, mass_out):
+                   origin, tangent, normal, length, width, is_inlet, zone_tracer, mass_in, mass_out,
+                   tangent2, shape, half_a, half_b):
     """Convert, create and delete particles at the open boundaries after a step.
 
     Returns (new live count, next free id, overflow). With no room left for a replacement, an
@@ -145,8 +162,7 @@ def update_buffers(pos, vel, rho, mass, kind, zone, tracer, ident, n, next_id,
             for zi in range(n_zones):
                 d = _zone_coordinate(pos, a, origin, normal, zi)
                 if d < 0.0 and d >= -width[zi]:
-                    s = _zone_coordinate(pos, a, origin, tangent, zi)
-                    if 0.0 <= s <= length[zi]:
+                    if _in_opening(pos, a, origin, tangent, tangent2, length, shape, half_a, half_b, zi, 0.0):
                         # outlet: the particle joins the buffer and drifts out with it; inlet
                         # (backflow): it leaves the domain, so the inlet's buffer lattice keeps its
                         # particle count (a buffer member would be re-emitted with a replacement,
@@ -217,7 +233,8 @@ class OpenBoundaries:
         if self.feedback is not None:
             self.feedback.apply(particles, cell_list, a)
         set_lining_wall_density(particles.pos, particles.rho, particles.kind, particles.zone, particles.n,
-                                a.origin, a.tangent, a.normal, a.length, a.width, 2.0 * c.h)
+                                a.origin, a.tangent, a.normal, a.length, a.width, 2.0 * c.h,
+                                a.tangent2, a.shape, a.half_a, a.half_b)
 
     def update(self, particles) -> bool:
         """Bookkeeping after a step (conversions, creation, deletion); True if it ran out of room."""
@@ -225,7 +242,8 @@ class OpenBoundaries:
         p = particles
         p.n, p.next_id, overflow = update_buffers(p.pos, p.vel, p.rho, p.mass, p.kind, p.zone, p.tracer, p.ident, p.n,
                                         p.next_id, a.origin, a.tangent, a.normal, a.length,
-                                        a.width, a.is_inlet, a.tracer, self.mass_in, self.mass_out)
+                                        a.width, a.is_inlet, a.tracer, self.mass_in, self.mass_out,
+                                        a.tangent2, a.shape, a.half_a, a.half_b)
         p.n = int(p.n)
         p.next_id = int(p.next_id)
         return bool(overflow)

@@ -7,6 +7,24 @@ from typing import NamedTuple
 
 import numpy as np
 
+SHAPE_SEGMENT = 0  #: 2D: the segment origin + s·tangent, 0 ≤ s ≤ length
+SHAPE_DISK = 1  #: 3D: the disk of radius half_a about origin in the plane ⟂ normal
+SHAPE_RECTANGLE = 2  #: 3D: |s·tangent| ≤ half_a, |s·tangent2| ≤ half_b about origin
+
+
+def plane_axes(normal) -> tuple[list[float], list[float]]:
+    """The two in-plane unit axes (t1, t2) of a planar opening with unit ``normal`` (3 components): t1 is
+    x projected onto the plane (y where the normal is along x), t2 = normal × t1."""
+    n = [float(c) for c in normal]
+    ref = [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0]
+    d = sum(a * b for a, b in zip(ref, n))
+    t1 = [r - d * c for r, c in zip(ref, n)]
+    ln = sum(c * c for c in t1) ** 0.5
+    t1 = [c / ln for c in t1]
+    t2 = [n[1] * t1[2] - n[2] * t1[1], n[2] * t1[0] - n[0] * t1[2], n[0] * t1[1] - n[1] * t1[0]]
+    return t1, t2
+
+
 VELOCITY_IMPOSED = 0  #: velocity from ``velocity_table`` (constant, time series or flow rate)
 VELOCITY_EXTRAPOLATED = 1  #: velocity extrapolated from the fluid at the mirrored ghost node
 
@@ -45,6 +63,10 @@ class OpenBoundaryZone:
     water_level: float = 0.0
     feedback_speed: float = 0.0
     kind: str = "inlet"  #: "inlet", "outlet" or "manhole" (the [[open_boundary]] kind)
+    shape: int = SHAPE_SEGMENT  #: SHAPE_* code
+    tangent2: np.ndarray | None = None  #: 3D: the second in-plane axis (None in 2D)
+    half_a: float = 0.0  #: 3D: the disk's radius, or the rectangle's half-size along tangent [m]
+    half_b: float = 0.0  #: 3D: the rectangle's half-size along tangent2 [m]
 
     def velocity_at(self, t: float) -> np.ndarray:
         """Imposed velocity [m/s] at time t (zero vector if the velocity is extrapolated)."""
@@ -76,6 +98,10 @@ class ZoneArrays(NamedTuple):
     density_value: np.ndarray  #: imposed density [kg/m³]
     water_level: np.ndarray  #: hydrostatic water level z_s [m]
     feedback_speed: np.ndarray  #: outlet pressure-feedback speed c_ref [m/s] (0: off)
+    shape: np.ndarray  #: int64 SHAPE_* code
+    tangent2: np.ndarray  #: (n_zones, dim) second in-plane axis (zeros in 2D)
+    half_a: np.ndarray  #: disk radius / rectangle half-size along tangent [m]
+    half_b: np.ndarray  #: rectangle half-size along tangent2 [m]
 
 
 def pack_zones(zones: list[OpenBoundaryZone], dim: int) -> ZoneArrays:
@@ -94,8 +120,14 @@ def pack_zones(zones: list[OpenBoundaryZone], dim: int) -> ZoneArrays:
         density_value=np.zeros(nz),
         water_level=np.zeros(nz),
         feedback_speed=np.zeros(nz),
+        shape=np.zeros(nz, dtype=np.int64),
+        tangent2=np.zeros((nz, dim)),
+        half_a=np.zeros(nz),
+        half_b=np.zeros(nz),
     )
     for z in zones:
         for field in ZoneArrays._fields:  # each field is the zone attribute of the same name
-            getattr(out, field)[z.index] = getattr(z, field)
+            value = getattr(z, field)
+            if value is not None:
+                getattr(out, field)[z.index] = value
     return out
