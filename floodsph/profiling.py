@@ -17,6 +17,7 @@ PHASES = (
     ("update", "predictor and corrector updates"),
     ("open_boundaries_update", "open boundaries: buffer ↔ fluid bookkeeping"),
     ("health", "health check: NaN, density bounds, domain; with domain.on_exit = \"remove\" the removal too"),
+    ("coupling", "sewer coupling: SWMM's step, the street levels, the exchange law ([coupling])"),
     ("output", "frames, gauges, mass balance"),
     ("progress", "progress bar"),
 )

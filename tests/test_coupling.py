@@ -214,6 +214,14 @@ def test_a_resumed_coupled_run_replays_the_sewer_and_equals_the_unbroken_run(tmp
         assert sb[node]["books_difference_pct"] < 0.1
 
 
+def test_a_profiled_coupled_run_times_the_coupling_as_a_phase(tmp_path):
+    case = _write_case(tmp_path, _steady_case(t_end=0.5), "steady_exchange.inp")
+    summary, _ = run_case(case, out=tmp_path / "run", profile=True, **QUIET)
+    phase = summary["profile"]["phases"]["coupling"]
+    assert phase["calls"] == 5 and phase["seconds"] > 0.0  # one per routing step of 0.1 s
+    assert summary["coupling"]["time_s"] >= phase["seconds"]  # the coupler's own clock also counts its start
+
+
 def test_street_surcharge_short_run_closes_both_books(tmp_path):
     """The built-in case's first 5 s (the surcharge starts at ≈ 2.7 s): what floodsph received and gave
     equals what SWMM booked for M1 within 0.1 %, SWMM's continuity error is below 1 %."""

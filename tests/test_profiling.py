@@ -28,7 +28,7 @@ def test_a_profiled_run_times_every_phase_and_writes_the_same_frames(tmp_path):
     prof = timed["profile"]
     assert prof["steps"] == timed["steps"] - 1  # the first step (JIT) is left out
     phases = prof["phases"]
-    expected = set(PHASE_NAMES) - {"progress"}  # no progress bar here
+    expected = set(PHASE_NAMES) - {"progress", "coupling"}  # no progress bar and no sewer here (test_coupling.py)
     assert expected <= set(phases), sorted(expected - set(phases))
     assert phases["pair_loop"]["calls"] == 2 * prof["steps"]  # predictor and corrector
     assert phases["sort"]["calls"] == prof["steps"]
