@@ -229,8 +229,8 @@ def test_constant_field_is_reproduced_on_both_branches_and_walls_are_ignored(row
     np.testing.assert_allclose(ps.vel[touched], np.tile([0.3, -0.7], (touched.size, 1)), rtol=0, atol=1e-12)
 
 
-def test_3d_particle_set_is_refused():
+def test_a_3d_particle_set_without_zones_is_left_alone():
+    """3D sets take the 4×4 path (tests/test_three_d.py checks it); with no zone there is nothing to do."""
     ps = ParticleSet.empty(3, 4)
     cl = CellList(CellGrid.covering(np.zeros(3), np.ones(3), 0.5), 4)
-    with pytest.raises(NotImplementedError):
-        BufferExtrapolator(kernel_tuple(3, 0.1)).apply(ps, cl, pack_zones([], 3))
+    assert BufferExtrapolator(kernel_tuple(3, 0.1)).apply(ps, cl, pack_zones([], 3)).size == 0

@@ -259,3 +259,48 @@ def test_a_rectangular_3d_opening_fills_its_buffer_on_the_plane_lattice():
     buf = p.pos[:p.n][p.kind[:p.n] == KIND_BUFFER]
     assert len(buf) == 4 * 2 * 3  # 0.08 m × 0.04 m at dx = 0.02 m, 3 layers
     assert np.all(np.abs(buf[:, 0] - 0.2) < 0.04) and np.all(np.abs(buf[:, 1] - 0.2) < 0.02) and np.all(buf[:, 2] < 0)
+
+
+def test_3d_extrapolation_reproduces_a_linear_field_at_the_buffer_exactly():
+    """The 4×4 first-order system at the ghost nodes of a disk buffer under still water reproduces a
+    linear density field ρ = a + b·x (its first-order consistency), on every buffer layer it solves."""
+    from floodsph.nnps.cell_list import CellGrid, CellList
+    from floodsph.particles import ParticleSet
+    from floodsph.physics.extrapolation import BufferExtrapolator
+    from floodsph.physics.kernels import kernel_tuple
+    from floodsph.physics.zones import pack_zones
+
+    cfg = _disk_inlet_case(velocity={"mode": "imposed", "value": [0.0, 0.0, 0.0]}, density={"mode": "extrapolated"},
+                           kind="manhole")
+    case = build_case(validate_config(cfg))
+    p = case.particles
+    n = p.n
+    fluid = p.kind[:n] == KIND_FLUID
+    field = lambda x: 1000.0 + 3.0 * x[:, 0] - 2.0 * x[:, 1] + 5.0 * x[:, 2]  # noqa: E731
+    p.rho[:n][fluid] = field(p.pos[:n][fluid])
+    c = case.constants
+    grid = CellGrid.covering(case.domain_min, case.domain_max, 2.0 * c.h * 1.02)
+    cells = CellList(grid, p.capacity)
+    cells.sort(p, ParticleSet.empty(3, p.capacity))
+    n = p.n
+    method = BufferExtrapolator(kernel_tuple(3, c.h)).apply(p, cells, pack_zones(case.zones, 3))
+    buf = p.kind[:n] == KIND_BUFFER
+    first = buf & (method == 2)
+    assert first.sum() >= 0.75 * buf.sum()  # most ghost nodes have a regular system
+    np.testing.assert_allclose(p.rho[:n][first], field(p.pos[:n][first]), rtol=0, atol=1e-9)
+    assert np.all(method[buf] > 0)  # the rest take the Shepard value
+
+
+def test_a_closed_3d_manhole_with_extrapolated_density_holds_the_hydrostatic_pressure_under_still_water():
+    cfg = _disk_inlet_case(velocity={"mode": "imposed", "value": [0.0, 0.0, 0.0]}, density={"mode": "extrapolated"},
+                           kind="manhole")
+    cfg["time"] = {"t_end": 0.3, "output_interval": 0.3}
+    case = build_case(validate_config(cfg))
+    sim = Simulation(case)
+    sim.run()
+    sim.refresh_pressure()
+    p = sim.particles
+    buf = p.kind[:p.n] == KIND_BUFFER
+    depth = 0.1 - p.pos[:p.n, 2][buf]
+    np.testing.assert_allclose(p.press[:p.n][buf], 1000.0 * 9.81 * depth, rtol=0.04)  # measured: within 2.7 %
+    assert buf.sum() == 48 and p.fluid_mass() == pytest.approx(sim.mass_initial_kg + sim.mass_in_kg - sim.mass_out_kg)

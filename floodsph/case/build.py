@@ -233,7 +233,7 @@ def resolve_zone(cfg: CaseConfig, i: int, B: float, wave_speed: float = 0.0) -> 
     else:
         dmode = DENSITY_EXTRAPOLATED
     feedback = (o.kind == "outlet" and vmode == VELOCITY_EXTRAPOLATED and dmode != DENSITY_EXTRAPOLATED
-                and getattr(o.velocity, "pressure_feedback", None) is not False)
+                and getattr(o.velocity, "pressure_feedback", None) is not False and dim == 2)  # 2D only
     return OpenBoundaryZone(index=i, name=o.name, is_inlet=o.kind != "outlet", origin=origin, tangent=tangent,
                             normal=normal, length=length, layers=layers, width=width, tracer=cfg.zone_tracer(i),
                             velocity_mode=vmode, velocity_table=table, density_mode=dmode,
@@ -362,7 +362,7 @@ def build_case(cfg: CaseConfig) -> Case:
         elif zone.density_mode == DENSITY_HYDROSTATIC:
             rho_b.append(hydrostatic_or_rho0(pos, np.full(len(pos), zone.water_level)))
         else:  # extrapolated: start in equilibrium with the water over the zone
-            mid = (zone.origin + 0.5 * zone.length * zone.tangent)[None, :]
+            mid = (zone.origin if zone.shape != SHAPE_SEGMENT else zone.origin + 0.5 * zone.length * zone.tangent)[None, :]
             level = geo.water_level_above(mid, fluid_pos, fluid_level, dx, zone.layers + 1)
             rho_b.append(hydrostatic_or_rho0(pos, np.full(len(pos), level[0])))
     buffer_pos = np.concatenate(buffers) if buffers else np.zeros((0, dim))

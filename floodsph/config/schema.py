@@ -801,7 +801,7 @@ class CaseConfig(_Model):
                          "(defaults apply).")
     open_boundary: list[OpenBoundary] = Field(
         default_factory=list, description="[[open_boundary]] inlets, outlets and manholes (default none; in 3D "
-        "planar openings with imposed modes).")
+        "planar openings).")
     gauge: list[Gauge] = Field(default_factory=list, description="[[gauge]] entries (default none).")
     output: Output = Field(default_factory=Output, description="[output] section (defaults apply).")
     coupling: Coupling | None = Field(None, description="[coupling] section: a SWMM sewer network exchanging water "
@@ -1112,8 +1112,8 @@ def _open_boundary_problems(cfg: CaseConfig) -> list[tuple[str, str]]:
 
 
 def _open_boundary_problems_3d(cfg: CaseConfig, i: int, o: OpenBoundary, p: str) -> list[tuple[str, str]]:
-    """The 3D checks of open boundary ``i``: a planar opening, imposed modes only (extrapolation at ghost
-    nodes needs the 4×4 system, not written yet), a buffer band inside the domain, a normal into the fluid."""
+    """The 3D checks of open boundary ``i``: a planar opening, no pressure feedback (2D only), a buffer band
+    inside the domain, a normal into the fluid."""
     from floodsph.physics.zones import plane_axes
 
     out = []
@@ -1121,10 +1121,9 @@ def _open_boundary_problems_3d(cfg: CaseConfig, i: int, o: OpenBoundary, p: str)
     if o.center is None:
         return [(f"{p}.center", "a 3D open boundary is a planar opening: give center, normal and radius (a disk) "
                  "or half_sizes (a rectangle) instead of start and end")]
-    for what, mode in (("velocity", getattr(o.velocity, "mode", None)), ("density", getattr(o.density, "mode", None))):
-        if mode == "extrapolated":
-            out.append((f"{p}.{what}", f'"extrapolated" is 2D only for now (the 3D ghost-node system is not written): '
-                        f"give the {what} (velocity: imposed or flow_rate; density: imposed, pressure or hydrostatic)"))
+    if getattr(o.velocity, "pressure_feedback", None):
+        out.append((f"{p}.velocity.pressure_feedback", "the outlet pressure feedback is 2D only for now: in 3D an "
+                    "outlet's extrapolated velocity is the pure extrapolation"))
     vel = o.velocity
     if isinstance(vel, VelocityImposed):
         comps = len(vel.value) if vel.value is not None else len(vel.table[0]) - 1

@@ -21,8 +21,12 @@ Sign conventions
   linear field f_j = f_g + ∇f·x_jg is reproduced exactly (b = A (f_g, ∇f)) whatever the particle
   arrangement, as long as A is regular. With this convention A ≈ identity (after scaling) deep
   inside a regular lattice, because Σ V_j W ≈ 1 and −Σ V_j F x_jg x_jg^T ≈ I.
-* 2D only: the second position column is the vertical z. (The 3D 4×4 version is not written;
-  :class:`BufferExtrapolator` refuses a 3D particle set.)
+* In 2D the second position column is the vertical z and the 3×3 system is written out by hand
+  (:func:`corrected_sums`, shared with the mDBC walls). In 3D the same system is 4×4, unknowns
+  (f_g, h ∂x f_g, h ∂y f_g, h ∂z f_g), assembled in small arrays and solved by Gaussian elimination
+  with partial pivoting (:func:`_extrapolate_buffer_3d`); the same ``det_min`` and ``n_shepard_min``
+  choose between the first-order and the Shepard value (the 3D determinants are in
+  tests/test_three_d.py).
 
 Conditioning
 ------------
@@ -76,7 +80,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit, prange
 
-from ..nnps.cell_list import row_particles, stencil_2d
+from ..nnps.cell_list import cell_coord, neighbour_span, row_particles, stencil_2d
 from ..particles import KIND_BUFFER, KIND_FLUID
 from .kernels import wendland_f, wendland_w
 from .zones import DENSITY_EXTRAPOLATED, VELOCITY_EXTRAPOLATED
@@ -298,8 +302,178 @@ def _extrapolate_buffer(pos, vel, rho, mass, kind, zone, n, cell_start, origin, 
             method_used[p] = METHOD_SHEPARD
 
 
+@njit(inline="always", cache=True)
+def eliminate(a, b, k, m):
+    """Solve a x = b in place for the k×k matrix ``a`` and k×m right-hand sides ``b`` by Gaussian
+    elimination with partial pivoting; returns det(a) (0: singular, b untouched beyond use). On return
+    the first k rows of ``b`` hold x."""
+    det = 1.0
+    for c in range(k):
+        piv = c
+        for r in range(c + 1, k):
+            if abs(a[r, c]) > abs(a[piv, c]):
+                piv = r
+        if a[piv, c] == 0.0:
+            return 0.0
+        if piv != c:
+            det = -det
+            for q in range(k):
+                t = a[c, q]
+                a[c, q] = a[piv, q]
+                a[piv, q] = t
+            for q in range(m):
+                t = b[c, q]
+                b[c, q] = b[piv, q]
+                b[piv, q] = t
+        det *= a[c, c]
+        inv = 1.0 / a[c, c]
+        for r in range(c + 1, k):
+            f = a[r, c] * inv
+            if f != 0.0:
+                for q in range(c, k):
+                    a[r, q] -= f * a[c, q]
+                for q in range(m):
+                    b[r, q] -= f * b[c, q]
+    for c in range(k - 1, -1, -1):
+        inv = 1.0 / a[c, c]
+        for q in range(m):
+            t = b[c, q]
+            for r in range(c + 1, k):
+                t -= a[c, r] * b[r, q]
+            b[c, q] = t * inv
+    return det
+
+
+@njit(inline="always", cache=True)
+def corrected_system_3d(pos, vel, rho, mass, kind, cell_start, origin, inv_cell, nx, n1, n2, h, inv_h, alpha_d,
+                        fac_grad, xg, a, b):
+    """Fill the non-dimensional 4×4 system ``a`` and its right-hand sides ``b`` (columns ρ, v_x, v_y,
+    v_z) at the 3D node ``xg`` over its FLUID neighbours (the 2D sums of :func:`corrected_sums` with
+    one more axis); returns the number of neighbours."""
+    for r in range(4):
+        for q in range(4):
+            a[r, q] = 0.0
+            b[r, q] = 0.0
+    support2 = 4.0 * h * h
+    lo0, hi0 = neighbour_span(cell_coord(xg[0], origin[0], inv_cell, nx), nx)
+    lo1, hi1 = neighbour_span(cell_coord(xg[1], origin[1], inv_cell, n1), n1)
+    lo2, hi2 = neighbour_span(cell_coord(xg[2], origin[2], inv_cell, n2), n2)
+    n_nb = 0
+    for j2 in range(lo2, hi2):
+        for j1 in range(lo1, hi1):
+            first, last = row_particles(cell_start, j1, j2, nx, n1, lo0, hi0)
+            for j in range(first, last):
+                if kind[j] != KIND_FLUID:
+                    continue
+                d0 = pos[j, 0] - xg[0]
+                d1 = pos[j, 1] - xg[1]
+                d2 = pos[j, 2] - xg[2]
+                r2 = d0 * d0 + d1 * d1 + d2 * d2
+                if r2 >= support2:
+                    continue
+                n_nb += 1
+                vj = mass[j] / rho[j]
+                w = vj * wendland_w(r2, inv_h, alpha_d)
+                fh = -vj * wendland_f(r2, inv_h, fac_grad) * h  # h ∇_g W V_j = −h F x_jg V_j
+                rowv0, rowv1, rowv2, rowv3 = w, fh * d0, fh * d1, fh * d2
+                xi0, xi1, xi2 = d0 * inv_h, d1 * inv_h, d2 * inv_h
+                a[0, 0] += rowv0
+                a[0, 1] += xi0 * rowv0
+                a[0, 2] += xi1 * rowv0
+                a[0, 3] += xi2 * rowv0
+                a[1, 0] += rowv1
+                a[1, 1] += xi0 * rowv1
+                a[1, 2] += xi1 * rowv1
+                a[1, 3] += xi2 * rowv1
+                a[2, 0] += rowv2
+                a[2, 1] += xi0 * rowv2
+                a[2, 2] += xi1 * rowv2
+                a[2, 3] += xi2 * rowv2
+                a[3, 0] += rowv3
+                a[3, 1] += xi0 * rowv3
+                a[3, 2] += xi1 * rowv3
+                a[3, 3] += xi2 * rowv3
+                f0, f1, f2, f3 = rho[j], vel[j, 0], vel[j, 1], vel[j, 2]
+                b[0, 0] += f0 * rowv0
+                b[1, 0] += f0 * rowv1
+                b[2, 0] += f0 * rowv2
+                b[3, 0] += f0 * rowv3
+                b[0, 1] += f1 * rowv0
+                b[1, 1] += f1 * rowv1
+                b[2, 1] += f1 * rowv2
+                b[3, 1] += f1 * rowv3
+                b[0, 2] += f2 * rowv0
+                b[1, 2] += f2 * rowv1
+                b[2, 2] += f2 * rowv2
+                b[3, 2] += f2 * rowv3
+                b[0, 3] += f3 * rowv0
+                b[1, 3] += f3 * rowv1
+                b[2, 3] += f3 * rowv2
+                b[3, 3] += f3 * rowv3
+    return n_nb
+
+
+@njit(parallel=True, fastmath=True, cache=True)
+def _extrapolate_buffer_3d(pos, vel, rho, mass, kind, zone, n, cell_start, origin, inv_cell, nx, n1, n2, kern,
+                           zone_origin, zone_normal, zone_vel_mode, zone_rho_mode, det_min, n_shepard_min,
+                           method_used):
+    h = kern[0]
+    inv_h = kern[1]
+    alpha_d = kern[2]
+    fac_grad = kern[3]
+    n_zones = zone_vel_mode.shape[0]
+    for p in prange(n):
+        method_used[p] = METHOD_NONE
+        if kind[p] != KIND_BUFFER:
+            continue
+        zp = zone[p]
+        if zp < 0 or zp >= n_zones:
+            continue
+        do_vel = zone_vel_mode[zp] == VELOCITY_EXTRAPOLATED
+        do_rho = zone_rho_mode[zp] == DENSITY_EXTRAPOLATED
+        if not (do_vel or do_rho):
+            continue
+        s = 0.0
+        for k in range(3):
+            s -= (pos[p, k] - zone_origin[zp, k]) * zone_normal[zp, k]
+        if s < 0.0:
+            s = 0.0
+        xg = np.empty(3)
+        for k in range(3):
+            xg[k] = pos[p, k] + 2.0 * s * zone_normal[zp, k]
+        a = np.empty((4, 4))
+        b = np.empty((4, 4))
+        n_nb = corrected_system_3d(pos, vel, rho, mass, kind, cell_start, origin, inv_cell, nx, n1, n2, h, inv_h,
+                                   alpha_d, fac_grad, xg, a, b)
+        if n_nb == 0:
+            continue
+        shepard = a[0, 0]
+        sums = np.empty(4)
+        for q in range(4):
+            sums[q] = b[0, q]
+        det = eliminate(a, b, 4, 4) if n_nb >= n_shepard_min else 0.0
+        if abs(det) >= det_min:
+            for q in range(4):  # f_p = f_g + (h∇f)·(x_p − x_g)/h
+                f = b[0, q]
+                for k in range(3):
+                    f += b[1 + k, q] * (pos[p, k] - xg[k]) * inv_h
+                if q == 0:
+                    if do_rho:
+                        rho[p] = f
+                elif do_vel:
+                    vel[p, q - 1] = f
+            method_used[p] = METHOD_FIRST_ORDER
+        elif shepard > 0.0:
+            if do_rho:
+                rho[p] = sums[0] / shepard
+            if do_vel:
+                for k in range(3):
+                    vel[p, k] = sums[1 + k] / shepard
+            method_used[p] = METHOD_SHEPARD
+
+
 class BufferExtrapolator:
-    """Sets the extrapolated density/velocity of open-boundary buffer particles (2D).
+    """Sets the extrapolated density/velocity of open-boundary buffer particles (2D: 3×3, 3D: 4×4).
 
     ``kern`` is ``kernel_tuple(2, h)``. ``det_min`` is the threshold on |det Â| of the
     non-dimensional 3×3 matrix (Â ≈ I in the bulk) below which the Shepard value is used;
@@ -322,13 +496,18 @@ class BufferExtrapolator:
         :func:`~floodsph.physics.zones.pack_zones`. Returns ``method_used[:n]``.
         Pressure is not touched (recompute it from the EOS afterwards).
         """
-        if particles.dim != 2:
-            raise NotImplementedError("buffer extrapolation is implemented for 2D only (3×3 system)")
         n = particles.n
         if self.method_used.size < particles.capacity:
             self.method_used = np.zeros(particles.capacity, dtype=np.int8)
         if len(zones.velocity_mode) == 0 or n == 0:
             self.method_used[:n] = 0
+            return self.method_used[:n]
+        if particles.dim == 3:
+            cell_start, origin, inv_cell, nx, n1, n2 = cell_list.as_tuple()
+            p = particles
+            _extrapolate_buffer_3d(p.pos, p.vel, p.rho, p.mass, p.kind, p.zone, n, cell_start, origin, inv_cell,
+                                   nx, n1, n2, self.kern, zones.origin, zones.normal, zones.velocity_mode,
+                                   zones.density_mode, self.det_min, self.n_shepard_min, self.method_used)
             return self.method_used[:n]
         extrapolate_buffer(BufferState.of(particles), n, cell_list.as_tuple(), self.kern, zones,
                            self.det_min, self.n_shepard_min, self.method_used)
