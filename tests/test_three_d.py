@@ -15,6 +15,7 @@ from floodsph.cli import main
 from floodsph.config.errors import CaseConfigError
 from floodsph.config.load import config_to_toml, load_case_config, validate_config
 from floodsph.particles import KIND_BUFFER, KIND_FLUID, KIND_WALL
+from floodsph.runner import run_case
 from floodsph.simulation import Simulation
 
 
@@ -304,3 +305,15 @@ def test_a_closed_3d_manhole_with_extrapolated_density_holds_the_hydrostatic_pre
     depth = 0.1 - p.pos[:p.n, 2][buf]
     np.testing.assert_allclose(p.press[:p.n][buf], 1000.0 * 9.81 * depth, rtol=0.04)  # measured: within 2.7 %
     assert buf.sum() == 48 and p.fluid_mass() == pytest.approx(sim.mass_initial_kg + sim.mass_in_kg - sim.mass_out_kg)
+
+
+def test_the_3d_manhole_street_runs_and_closes_its_mass_book(tmp_path):
+    """The built-in manhole-street-3d at Δl = 0.04 m for 0.1 s: the jet's inflow is all in the fluid's
+    mass (kg, 3D), to round-off, and it is the flow rate's ρ0 Q t within a particle layer."""
+    summary, run_dir = run_case("manhole-street-3d", out=tmp_path / "run", dx=0.04, t_end=0.1, progress=False,
+                                log=lambda m: None)
+    assert summary["status"] == "completed"
+    gained = summary["mass_final_kg"] - summary["mass_initial_kg"]
+    assert gained == pytest.approx(summary["mass_in_kg"] - summary["mass_out_kg"], abs=1e-9)
+    layer = 1000.0 * 0.04**3 * summary["particles_buffer"] / 3  # one layer of the disk's columns
+    assert abs(summary["mass_in_kg"] - 1000.0 * 0.015 * 0.1) <= layer

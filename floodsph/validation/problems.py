@@ -184,6 +184,25 @@ DAMBREAK_INFLOW = _slot_problem(
     "reference's uncertainty of its own resolution; the SPH error at 2.0 s still falls with refinement.",
 )
 
+MANHOLE_STREET_3D = Problem(
+    name="manhole-street-3d",
+    title="Study case 4 in 3D: a dam-break wave along a street meets a circular manhole's jet (centre line)",
+    case="manhole-street-3d",
+    score=score_profiles,
+    times=INFLOW_TIMES,
+    references=(
+        ProfileRef("interFoam 5 mm (2D)", "eta_integral", _files("vof/dambreak_inflow_t{t}.csv", INFLOW_TIMES),
+                   judged_method="integral", tolerance_mpe_pct=None, style=REFERENCE_STYLE),
+    ),
+    tolerance="report only: a 3D street with a circular manhole against the 2D slot of case 4",
+    target_dx=0.02,
+    x_range=(0.05, 5.95),
+    notes=("The street is 0.3 m wide; the manhole (0.1 m diameter) discharges the 2D case's 0.05 m²/s per metre "
+           "of street width, 0.015 m³/s, as a jet of ≈ 1.9 m/s. The centre line y = 0.15 m is compared with the "
+           "2D references for the record: the flows agree where the dam-break wave dominates and differ where "
+           "the jet spreads across the street.",),
+)
+
 # --------------------------------------------------------------------------- classic checks
 
 DAMBREAK_DRY = Problem(
@@ -283,7 +302,7 @@ CHANNEL_FLOW = Problem(
 
 PROBLEMS: dict[str, Problem] = {p.name: p for p in (
     DAMBREAK_WETBED, JET_TANK, INFLOW_WETBED, DAMBREAK_INFLOW, DAMBREAK_DRY, DAMBREAK_STOKER, HYDROSTATIC, LOBOVSKY,
-    CHANNEL_FLOW,
+    CHANNEL_FLOW, MANHOLE_STREET_3D,
 )}
 
 

@@ -82,17 +82,17 @@ def load_frame_at(run_dir: Path, t: float) -> dict | None:
 
 def frame_profiles(frame: dict, cfg: "CaseConfig", x: np.ndarray,
                    methods=("integral", "threshold")) -> dict[str, np.ndarray]:
-    """η [m] at stations ``x`` [m] of a 2D frame by each method (same sampling as ``floodsph profile``)."""
+    """η [m] at stations ``x`` [m] of a frame by each method (same sampling as ``floodsph profile``); in 3D
+    along the centre line of the tank (``profile_y``, the y of ``floodsph profile`` by default)."""
     from floodsph.analysis.profile import profile_parameters
     from floodsph.sampling.surface import free_surface_profile
 
     dim = int(frame["dim"])
-    if dim != 2:
-        raise ValueError("validation profiles are 2D only")
     p = profile_parameters(frame, cfg, dim)
     h = p["h"]
+    where = x if dim == 2 else np.column_stack([x, np.full(len(x), p["y"])])
     return {m: free_surface_profile(frame["position"], frame["mass"], frame["density"], frame["kind"], h, dim,
-                                    x, p["z_min"] - 2.0 * h, p["z_max"] + h, p["dx"] / 4.0, p["threshold"], m)
+                                    where, p["z_min"] - 2.0 * h, p["z_max"] + h, p["dx"] / 4.0, p["threshold"], m)
             for m in methods}
 
 
