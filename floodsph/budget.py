@@ -71,7 +71,7 @@ def particle_estimate(cfg: CaseConfig) -> tuple[float, float, float]:
     the builder's count (exact fill or lattice), polygons by shoelace area / dx², box walls by their band minus openings, segment
     walls and open-boundary buffers by length/dx × layers (walls shared by two entries counted twice)."""
     from floodsph.case.geometry import exact_box_counts
-    from floodsph.config.schema import FluidBox, FluidCylinder, WallBox, WallCylinder, WallPlate
+    from floodsph.config.schema import FluidBox, FluidCylinder, WallBlock, WallBox, WallCylinder, WallPlate
 
     dx, dim = cfg.particles.dx, cfg.dim
     fluid = 0.0
@@ -94,6 +94,10 @@ def particle_estimate(cfg: CaseConfig) -> tuple[float, float, float]:
             if not w.floor:
                 wall -= math.prod(inner[:-1]) * layers
             wall += max(math.prod(outer) - math.prod(inner) - cut, 0.0)
+        elif isinstance(w, WallBlock):
+            outer = [max(_rint((b - a) / dx), 0.0) for a, b in zip(w.min, w.max)]
+            inner = [max(n - 2 * layers, 0.0) for n in outer]
+            wall += math.prod(outer) - math.prod(inner)
         elif isinstance(w, WallPlate):
             area = (w.max[0] - w.min[0]) * (w.max[1] - w.min[1])
             area -= sum(math.pi * o.radius**2 if hasattr(o, "radius") else (o.max[0] - o.min[0]) * (o.max[1] - o.min[1])

@@ -317,3 +317,50 @@ def test_the_3d_manhole_street_runs_and_closes_its_mass_book(tmp_path):
     assert gained == pytest.approx(summary["mass_in_kg"] - summary["mass_out_kg"], abs=1e-9)
     layer = 1000.0 * 0.04**3 * summary["particles_buffer"] / 3  # one layer of the disk's columns
     assert abs(summary["mass_in_kg"] - 1000.0 * 0.015 * 0.1) <= layer
+
+
+def _spheric_test2(dx=0.05, t_end=0.05):
+    """SPHERIC Test 2's geometry (header of ../shared/data/validation/spheric_test2_kleefsman2005_*.csv):
+    tank 3.22 × 1 × 1 m, water x ∈ [1.992, 3.22] m 0.55 m deep, box 0.161 × 0.403 × 0.161 m."""
+    return {
+        "case": {"name": "spheric-test2-geometry"},
+        "domain": {"min": [-0.3, -0.3, -0.3], "max": [3.52, 1.3, 1.1]},
+        "particles": {"dx": dx}, "walls": {"condition": "dbc"},
+        "time": {"t_end": t_end, "output_interval": t_end},
+        "fluid": [{"shape": "box", "min": [1.992, 0.0, 0.0], "max": [3.22, 1.0, 0.55]}],
+        "wall": [{"shape": "box", "min": [0.0, 0.0, 0.0], "max": [3.22, 1.0, 1.0]},
+                 {"shape": "block", "min": [0.6635, 0.2955, 0.0], "max": [0.8245, 0.6985, 0.161]}],
+    }
+
+
+def test_a_block_obstacle_is_solid_layers_with_the_fluid_kept_outside():
+    dx = 0.05
+    cfg = validate_config(_spheric_test2(dx))
+    case = build_case(cfg)
+    p = case.particles
+    wall = p.pos[:p.n][p.kind[:p.n] == KIND_WALL]
+    lo, hi = np.array([0.6635, 0.2955, 0.0]), np.array([0.8245, 0.6985, 0.161])
+    block = wall[np.all((wall > lo) & (wall < hi), axis=1)]
+    assert len(block) == round(0.161 / dx) * round(0.403 / dx) * round(0.161 / dx)  # thin: solid
+    assert estimate_budget(cfg).particles == pytest.approx(p.n, rel=0.10)
+    bad = _spheric_test2(dx)
+    bad["fluid"].append({"shape": "box", "min": [0.65, 0.3, 0.05], "max": [0.75, 0.5, 0.15]})
+    with pytest.raises(CaseConfigError, match="overlaps wall"):
+        build_case(validate_config(bad))
+
+
+def test_a_2d_dam_break_against_a_block_keeps_every_particle_out_of_it_with_mdbc_walls():
+    cfg = validate_config({
+        "case": {"name": "block-2d"}, "domain": {"min": [-0.1, -0.1], "max": [1.1, 0.6]},
+        "particles": {"dx": 0.01}, "time": {"t_end": 0.4, "output_interval": 0.4},
+        "fluid": [{"shape": "box", "min": [0.0, 0.0], "max": [0.3, 0.3]}],
+        "wall": [{"shape": "box", "min": [0.0, 0.0], "max": [1.0, 0.5]},
+                 {"shape": "block", "min": [0.6, 0.0], "max": [0.7, 0.1]}]})
+    assert cfg.walls.condition == "mdbc"
+    sim = Simulation(build_case(cfg))
+    sim.run()
+    p = sim.particles
+    f = p.pos[:p.n][p.kind[:p.n] == KIND_FLUID]
+    inside = (f[:, 0] > 0.6) & (f[:, 0] < 0.7) & (f[:, 1] < 0.1)
+    assert not inside.any() and f[:, 0].max() > 0.7  # the wave went over it, not through it
+    assert sim.stats.status == "completed"

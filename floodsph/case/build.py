@@ -18,6 +18,7 @@ from floodsph.config.schema import (
     FluidBox,
     FluidCylinder,
     VelocityFlowRate,
+    WallBlock,
     WallBox,
     WallCylinder,
     WallPlate,
@@ -28,7 +29,7 @@ from floodsph.config.schema import (
 from floodsph.particles import KIND_BUFFER, KIND_FLUID, KIND_WALL, ParticleSet
 from floodsph.physics.constants import PhysicsConstants, smoothing_length, sound_speed
 from floodsph.physics.eos import hydrostatic_density, tait_density
-from floodsph.physics.mdbc import WallGhosts, box_wall_ghosts, segment_wall_ghosts
+from floodsph.physics.mdbc import WallGhosts, block_wall_ghosts, box_wall_ghosts, segment_wall_ghosts
 from floodsph.physics.zones import (
     DENSITY_EXTRAPOLATED,
     DENSITY_HYDROSTATIC,
@@ -112,6 +113,8 @@ def wall_positions(cfg: CaseConfig, j: int) -> np.ndarray:
     if isinstance(w, WallBox):
         pos = geo.box_wall(w.min, w.max, dx, layers, w.open_top, w.floor)
         return geo.cut_openings(pos, opening_strips(cfg, j), layers * dx, dx)
+    if isinstance(w, WallBlock):
+        return geo.block_wall(w.min, w.max, dx, layers)
     if isinstance(w, WallPlate):
         return geo.plate_wall(w.min, w.max, w.z, dx, layers, w.openings)
     if isinstance(w, WallCylinder):
@@ -126,6 +129,8 @@ def wall_ghosts(cfg: CaseConfig, j: int, pos: np.ndarray) -> tuple[np.ndarray, n
     w = cfg.wall[j]
     if isinstance(w, WallBox):
         return box_wall_ghosts(pos, w.min, w.max)
+    if isinstance(w, WallBlock):
+        return block_wall_ghosts(pos, w.min, w.max)
     return segment_wall_ghosts(pos, w.start, w.normal)
 
 
@@ -149,6 +154,8 @@ def _in_wall(cfg: CaseConfig, j: int, pos: np.ndarray) -> np.ndarray:
             under = geo.inside_box(pos[:, :-1], w.min[:-1], w.max[:-1], -geo.TOL * dx) & (pos[:, -1] < w.min[-1])
             inside &= ~under
         return inside
+    if isinstance(w, WallBlock):
+        return geo.in_block(pos, w.min, w.max, dx)
     if isinstance(w, WallPlate):
         return geo.in_plate_band(pos, w.min, w.max, w.z, band, w.openings, dx)
     if isinstance(w, WallCylinder):

@@ -81,6 +81,24 @@ def box_wall(lo, hi, dx: float, layers: int, open_top: bool = True, floor: bool 
     return np.stack([g[in_band] for g in grid], axis=1)
 
 
+def block_wall(lo, hi, dx: float, layers: int) -> np.ndarray:
+    """Wall particles [m] of a solid block [lo, hi]: its lattice lo + (i + ½)·dx (round(extent/dx) per
+    axis), the points within ``layers``·dx of its surface (all of a thin block)."""
+    pts = box_lattice(lo, hi, dx)
+    return pts[block_depth(pts, lo, hi) < layers * dx]
+
+
+def block_depth(pos: np.ndarray, lo, hi) -> np.ndarray:
+    """Distance [m] of points inside a block [lo, hi] from its nearest face."""
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    return np.minimum(pos - lo, hi - pos).min(axis=1)
+
+
+def in_block(pos: np.ndarray, lo, hi, dx: float) -> np.ndarray:
+    """Mask of points strictly inside a block (shrunk by 1e-6·dx): fluid may not be there."""
+    return inside_box(pos, lo, hi, -TOL * dx)
+
+
 def _in_openings(xy: np.ndarray, openings, tol: float) -> np.ndarray:
     """Mask of horizontal points (n, 2) [m] inside any circle {center, radius} or rectangle {min, max}."""
     out = np.zeros(len(xy), bool)

@@ -364,6 +364,20 @@ class WallSegment(_Wall):
         return self
 
 
+class WallBlock(_Wall):
+    """[[wall]] shape = "block": a solid box obstacle (2D or 3D), fluid outside it: a building, a kerb,
+    SPHERIC Test 2's box. Its particles fill the outer ``layers`` of the block."""
+
+    shape: Literal["block"] = Field(description='"block".')
+    min: Vec = Field(description="Lower corner of the block in m.")
+    max: Vec = Field(description="Upper corner in m (> min); the faces are the wall surface.")
+
+    @model_validator(mode="after")
+    def _extent(self) -> "WallBlock":
+        _check_max_gt_min(self.min, self.max)
+        return self
+
+
 class WallPlate(_Wall):
     """[[wall]] shape = "plate": a horizontal plate (3D) whose top surface is at z, its layers below: a
     street bed or a tank floor, with circular or rectangular openings (a manhole, a gully)."""
@@ -781,7 +795,7 @@ class Output(_Model):
 
 
 FluidBlock = Annotated[Union[FluidBox, FluidPolygon, FluidCylinder], Field(discriminator="shape")]
-Wall = Annotated[Union[WallBox, WallSegment, WallPlate, WallCylinder], Field(discriminator="shape")]
+Wall = Annotated[Union[WallBox, WallSegment, WallBlock, WallPlate, WallCylinder], Field(discriminator="shape")]
 #: the shapes that need a 3D domain
 THREE_D_SHAPES = (FluidCylinder, WallPlate, WallCylinder)
 Gauge = Annotated[Union[SurfaceGauge, PointGauge], Field(discriminator="kind")]
@@ -884,6 +898,8 @@ def wall_band(cfg: CaseConfig, j: int) -> tuple[list[float], list[float]]:
         if w.open_top:
             hi[-1] = w.max[-1]
         return lo, hi
+    if isinstance(w, WallBlock):
+        return list(w.min), list(w.max)
     if isinstance(w, WallPlate):
         return [*w.min, w.z - t], [*w.max, w.z]
     if isinstance(w, WallCylinder):
@@ -944,7 +960,9 @@ def _problems(cfg: CaseConfig) -> list[tuple[str, str]]:
             out.append((p, f"lies outside the domain {domain_txt} ({why})"))
     for j, w in enumerate(cfg.wall):
         p = f"wall[{j}]"
-        if isinstance(w, WallBox):
+        if isinstance(w, WallBlock):
+            ok = need(f"{p}.min", w.min)
+        elif isinstance(w, WallBox):
             ok = need(f"{p}.min", w.min)
             if not w.floor and d != 3:
                 out.append((f"{p}.floor", "a box without its floor needs a 3D domain (in 2D use segment walls)"))

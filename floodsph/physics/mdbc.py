@@ -58,6 +58,21 @@ class WallGhosts(NamedTuple):
     normal: np.ndarray  #: (n_ids, 2) unit normal n into the fluid
 
 
+def block_wall_ghosts(pos: np.ndarray, lo, hi) -> tuple[np.ndarray, np.ndarray]:
+    """(x_g, n) of particles ``pos`` inside a solid block [lo, hi]: mirrored through the nearest face,
+    x_g = x_w + 2 d n with d the distance to that face and n its outward normal (into the fluid)."""
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    to_lo, to_hi = pos - lo, hi - pos
+    dist = np.concatenate([to_lo, to_hi], axis=1)
+    k = np.argmin(dist, axis=1)
+    dim = pos.shape[1]
+    axis, upper = k % dim, k >= dim
+    n = np.zeros_like(pos)
+    n[np.arange(len(pos)), axis] = np.where(upper, 1.0, -1.0)
+    d = dist[np.arange(len(pos)), k]
+    return pos + 2.0 * d[:, None] * n, n
+
+
 def box_wall_ghosts(pos: np.ndarray, lo, hi) -> tuple[np.ndarray, np.ndarray]:
     """(x_g, n) of particles ``pos`` of a box wall of interior [lo, hi]: the mirror image through the
     nearest point q of the interior box, x_g = 2q − x_w, n = (q − x_w)/|q − x_w|. Beside a face q is
