@@ -100,7 +100,7 @@ def particle_estimate(cfg: CaseConfig) -> tuple[float, float, float]:
             wall += math.prod(outer) - math.prod(inner)
         elif isinstance(w, WallPlate):
             area = (w.max[0] - w.min[0]) * (w.max[1] - w.min[1])
-            area -= sum(math.pi * o.radius**2 if hasattr(o, "radius") else (o.max[0] - o.min[0]) * (o.max[1] - o.min[1])
+            area -= sum(math.pi * o.radius**2 if o.radius is not None else (o.max[0] - o.min[0]) * (o.max[1] - o.min[1])
                         for o in w.openings)
             wall += max(area, 0.0) / dx**2 * layers
         elif isinstance(w, WallCylinder):

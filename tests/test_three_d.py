@@ -237,13 +237,14 @@ def test_a_3d_disk_inlet_under_a_plate_opening_delivers_rho_q_t():
 
 
 @pytest.mark.parametrize("zone, field, words", [
-    ({"density": {"mode": "extrapolated"}}, "open_boundary[0].density", "2D only"),
+    ({"kind": "outlet", "velocity": {"mode": "extrapolated", "pressure_feedback": True},
+      "density": {"mode": "imposed"}}, "open_boundary[0].velocity.pressure_feedback", "2D only"),
     ({"radius": None, "half_sizes": None}, "open_boundary[0].radius", "exactly one of radius"),
     ({"start": [0.15, 0.2, 0.0]}, "open_boundary[0].center", "not both"),
     ({"center": None, "radius": None, "start": [0.15, 0.2, 0.0], "end": [0.25, 0.2, 0.0]},
      "open_boundary[0].center", "planar opening"),
 ])
-def test_a_3d_open_boundary_is_a_planar_opening_with_imposed_modes(zone, field, words):
+def test_a_3d_open_boundary_is_a_planar_opening_without_the_2d_pressure_feedback(zone, field, words):
     cfg = _disk_inlet_case(**zone)
     cfg["open_boundary"][0] = {k: v for k, v in cfg["open_boundary"][0].items() if v is not None}
     with pytest.raises(CaseConfigError) as err:

@@ -103,7 +103,7 @@ def _in_openings(xy: np.ndarray, openings, tol: float) -> np.ndarray:
     """Mask of horizontal points (n, 2) [m] inside any circle {center, radius} or rectangle {min, max}."""
     out = np.zeros(len(xy), bool)
     for o in openings:
-        if hasattr(o, "radius"):
+        if o.radius is not None:
             out |= np.hypot(xy[:, 0] - o.center[0], xy[:, 1] - o.center[1]) < o.radius + tol
         else:
             out |= np.all((xy > np.asarray(o.min) - tol) & (xy < np.asarray(o.max) + tol), axis=1)

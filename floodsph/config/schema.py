@@ -242,22 +242,28 @@ class FluidCylinder(_Fluid):
         return [x - r, y - r, self.z_min], [x + r, y + r, self.z_max]
 
 
-class CircleOpening(_Model):
-    """A circular opening of a plate (3D): a manhole."""
+class PlateOpening(_Model):
+    """An opening of a plate (3D): a circle (center, radius: a manhole) or a rectangle (min, max: a gully,
+    a slot)."""
 
-    center: Vec2 = Field(description="Centre [x, y] in m.")
-    radius: float = Field(gt=0, description="Radius in m (> 0).")
-
-
-class RectangleOpening(_Model):
-    """A rectangular opening of a plate (3D): a gully or a slot."""
-
-    min: Vec2 = Field(description="Lower corner [x, y] in m.")
-    max: Vec2 = Field(description="Upper corner [x, y] in m (> min).")
+    center: Vec2 | None = Field(None, description="Circle: centre [x, y] in m (with radius).")
+    radius: float | None = Field(None, gt=0, description="Circle: radius in m (> 0).")
+    min: Vec2 | None = Field(None, description="Rectangle: lower corner [x, y] in m (with max).")
+    max: Vec2 | None = Field(None, description="Rectangle: upper corner [x, y] in m (> min).")
 
     @model_validator(mode="after")
-    def _extent(self) -> "RectangleOpening":
-        _check_max_gt_min(self.min, self.max)
+    def _form(self) -> "PlateOpening":
+        circle = self.center is not None or self.radius is not None
+        rectangle = self.min is not None or self.max is not None
+        if circle == rectangle:
+            raise CaseConfigError([("", "an opening is a circle {center = [x, y], radius = r} or a rectangle "
+                                    "{min = [x, y], max = [x, y]}" + (", not both" if circle else ""))])
+        if circle and (self.center is None or self.radius is None):
+            raise CaseConfigError([("radius" if self.radius is None else "center", "a circle needs center and radius")])
+        if rectangle:
+            if self.min is None or self.max is None:
+                raise CaseConfigError([("max" if self.max is None else "min", "a rectangle needs min and max")])
+            _check_max_gt_min(self.min, self.max)
         return self
 
 
@@ -386,7 +392,7 @@ class WallPlate(_Wall):
     min: Vec2 = Field(description="Lower corner [x, y] of the plate in m.")
     max: Vec2 = Field(description="Upper corner [x, y] in m (> min).")
     z: float = Field(description="Height of the top surface in m (the fluid side).")
-    openings: list[Union[CircleOpening, RectangleOpening]] = Field(
+    openings: list[PlateOpening] = Field(
         default_factory=list, description="Where the plate is left out: circles {center = [x, y], radius = r} "
         "or rectangles {min = [x, y], max = [x, y]} [m] (default []).")
 
