@@ -174,3 +174,20 @@ def test_ctrl_c_stops_the_sweep_cleanly_and_resume_runs_only_the_members_not_com
     again = run_sweep(resume=out, workers=2, **QUIET)
     assert [r["status"] for r in again] == ["completed", "completed"]
     assert all(json.loads((out / m / "summary.json").read_text())["status"] == "completed" for m in ("m000", "m001"))
+
+
+def test_a_sweep_submitted_to_a_running_scheduler_runs_on_its_workers(tmp_path):
+    """--scheduler ADDRESS: the members go to an existing cluster's workers (here a LocalCluster started
+    beside the test, sharing this file system)."""
+    import os
+
+    from distributed import Client, LocalCluster
+
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None,
+                      env={"NUMBA_NUM_THREADS": "1"}, silence_logs=40) as cluster:
+        with Client(cluster) as client:
+            worker_pids = set(client.run(os.getpid).values())
+        rows = run_sweep("dambreak-dry", vary=["physics.alpha=0.05,0.1"], out=tmp_path / "s",
+                         scheduler=cluster.scheduler_address, **TINY, **QUIET)
+    assert [r["status"] for r in rows] == ["completed", "completed"]
+    assert {r["pid"] for r in rows} == worker_pids and os.getpid() not in worker_pids
