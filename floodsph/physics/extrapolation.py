@@ -248,6 +248,22 @@ def corrected_solution(c00, c01, c02, c10, c11, c12, c20, c21, c22, inv_det, b0,
     return fg, fx, fz
 
 
+@njit(inline="always", cache=True)
+def extrapolation_request(kind, zone, p, zone_vel_mode, zone_rho_mode):
+    """(zone, extrapolate v?, extrapolate ρ?) of particle p: zone −1 unless p is a buffer particle of a
+    zone that extrapolates its velocity or its density."""
+    if kind[p] != KIND_BUFFER:
+        return -1, False, False
+    zp = zone[p]
+    if zp < 0 or zp >= zone_vel_mode.shape[0]:
+        return -1, False, False
+    do_vel = zone_vel_mode[zp] == VELOCITY_EXTRAPOLATED
+    do_rho = zone_rho_mode[zp] == DENSITY_EXTRAPOLATED
+    if not (do_vel or do_rho):
+        return -1, False, False
+    return zp, do_vel, do_rho
+
+
 # arrays one by one, not in tuples: see the note above rhs._particle_rates (Numba parfors and tuples)
 @njit(parallel=True, fastmath=True, cache=True)
 def _extrapolate_buffer(pos, vel, rho, mass, kind, zone, n, cell_start, origin, inv_cell, nx, n1, kern,
@@ -257,17 +273,10 @@ def _extrapolate_buffer(pos, vel, rho, mass, kind, zone, n, cell_start, origin, 
     inv_h = kern[1]
     alpha_d = kern[2]
     fac_grad = kern[3]
-    n_zones = zone_vel_mode.shape[0]
     for p in prange(n):
         method_used[p] = METHOD_NONE
-        if kind[p] != KIND_BUFFER:
-            continue
-        zp = zone[p]
-        if zp < 0 or zp >= n_zones:
-            continue
-        do_vel = zone_vel_mode[zp] == VELOCITY_EXTRAPOLATED
-        do_rho = zone_rho_mode[zp] == DENSITY_EXTRAPOLATED
-        if not (do_vel or do_rho):
+        zp, do_vel, do_rho = extrapolation_request(kind, zone, p, zone_vel_mode, zone_rho_mode)
+        if zp < 0:
             continue
         xg0, xg1 = ghost_node(pos, p, zone_origin, zone_normal, zp)
         (n_nb, a00, a01, a02, a10, a11, a12, a20, a21, a22, br0, br1, br2, bu0, bu1, bu2, bw0, bw1,
@@ -421,17 +430,10 @@ def _extrapolate_buffer_3d(pos, vel, rho, mass, kind, zone, n, cell_start, origi
     inv_h = kern[1]
     alpha_d = kern[2]
     fac_grad = kern[3]
-    n_zones = zone_vel_mode.shape[0]
     for p in prange(n):
         method_used[p] = METHOD_NONE
-        if kind[p] != KIND_BUFFER:
-            continue
-        zp = zone[p]
-        if zp < 0 or zp >= n_zones:
-            continue
-        do_vel = zone_vel_mode[zp] == VELOCITY_EXTRAPOLATED
-        do_rho = zone_rho_mode[zp] == DENSITY_EXTRAPOLATED
-        if not (do_vel or do_rho):
+        zp, do_vel, do_rho = extrapolation_request(kind, zone, p, zone_vel_mode, zone_rho_mode)
+        if zp < 0:
             continue
         s = 0.0
         for k in range(3):
