@@ -161,12 +161,15 @@ def test_ctrl_c_stops_the_sweep_cleanly_and_resume_runs_only_the_members_not_com
     cmd = [sys.executable, "-m", "floodsph", "sweep", "dambreak-dry", "--dx", "0.01", "--t-end", "0.4",
            "--vary", "physics.alpha=0.05,0.1", "--workers", "2", "--out", str(out), "--no-progress"]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.time() + 60
-    while time.time() < deadline and not any((out / m / "frames").is_dir() for m in ("m000", "m001")):
+    # wait until a member has written its first frame: it is then past its start-up (a fresh clone
+    # compiles every Numba kernel first, minutes on a loaded machine) and in its time loop
+    deadline = time.time() + 300
+    while time.time() < deadline and proc.poll() is None and not any(
+            (out / m / "frames" / "frame_00001.h5").is_file() for m in ("m000", "m001")):
         time.sleep(0.2)
-    time.sleep(1.0)
+    assert proc.poll() is None, "the sweep ended before it could be interrupted"
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
+    _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
     assert "--resume" in err
     rows = read_results(out)
