@@ -20,10 +20,14 @@ def _say(text: str) -> None:
         pass
 
 
+STEP_MESSAGE = "stopping at the end of this step and saving the state (send it again to stop at once)"
+
+
 @contextmanager
-def stop_on_signals(request_stop: Callable[[str], None]) -> Iterator[None]:
+def stop_on_signals(request_stop: Callable[[str], None], message: str = STEP_MESSAGE) -> Iterator[None]:
     """While active, the first SIGINT or SIGTERM calls ``request_stop("interrupted by SIGINT")``
-    and lets the step in progress finish; a second one raises KeyboardInterrupt at once.
+    and prints ``message`` (the run lets the step in progress finish); a second one raises
+    KeyboardInterrupt at once.
 
     Outside the main thread (where Python cannot install handlers) it does nothing. The previous
     handlers are restored on exit.
@@ -38,8 +42,7 @@ def stop_on_signals(request_stop: Callable[[str], None]) -> Iterator[None]:
         received.append(name)
         if len(received) == 1:
             request_stop(f"interrupted by {name}")
-            _say(f"\n{name} received: stopping at the end of this step and saving the state "
-                 "(send it again to stop at once)\n")
+            _say(f"\n{name} received: {message}\n")
         else:
             raise KeyboardInterrupt
 

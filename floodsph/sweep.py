@@ -36,6 +36,7 @@ import numpy as np
 
 from .config.errors import CaseConfigError
 from .config.load import _toml_value, load_case_config, resolve_case_source
+from .interrupt import stop_on_signals
 from .output.atomic import atomic_write_bytes, atomic_write_text
 
 SWEEP_FILE = "sweep.toml"
@@ -401,20 +402,32 @@ def _execute(spec, spec_toml, todo, out, rows, workers, scheduler, progress, log
                                  pure=False, retries=0): m for m in todo}
         bar = tqdm(total=len(todo), desc="sweep", unit="member", disable=not progress, dynamic_ncols=True)
         failed = 0
+        stop: list[str] = []  # SIGINT / SIGTERM: a flag the loop looks at, wherever the signal lands
+        pending = as_completed(futures)
         try:
-            for fut in as_completed(futures):
-                m = futures[fut]
-                try:
-                    row = fut.result()
-                except Exception as exc:  # the worker died under it (a crash, memory)
-                    row = {"member": m.id, **{k: _cell(v) for k, v in m.values.items()}, "status": "failed",
-                           "message": f"worker lost: {type(exc).__name__}: {exc}".splitlines()[0]}
-                rows[m.id] = row
-                failed += row["status"] != "completed"
-                running = sum(1 for f in futures if f.status == "pending")
-                bar.set_postfix_str(f"done {len(rows)}, running {min(running, len(client.nthreads()))}, failed {failed}")
-                bar.update(1)
-                write_results(out, [rows[x.id] for x in spec.members if x.id in rows], spec, figure=False)
+            with stop_on_signals(stop.append, "stopping the sweep: the members not done are recorded as "
+                                 "interrupted (send it again to stop at once)"):
+                while not pending.is_empty():
+                    if stop:
+                        raise KeyboardInterrupt(stop[0])
+                    batch = pending.next_batch(block=False) if pending.has_ready() else []
+                    if not batch:
+                        _time.sleep(0.1)
+                        continue
+                    for fut in batch:
+                        m = futures[fut]
+                        try:
+                            row = fut.result()
+                        except Exception as exc:  # the worker died under it (a crash, memory)
+                            row = {"member": m.id, **{k: _cell(v) for k, v in m.values.items()}, "status": "failed",
+                                   "message": f"worker lost: {type(exc).__name__}: {exc}".splitlines()[0]}
+                        rows[m.id] = row
+                        failed += row["status"] != "completed"
+                        running = sum(1 for f in futures if f.status == "pending")
+                        bar.set_postfix_str(f"done {len(rows)}, running {min(running, len(client.nthreads()))}, "
+                                            f"failed {failed}")
+                        bar.update(1)
+                        write_results(out, [rows[x.id] for x in spec.members if x.id in rows], spec, figure=False)
         except KeyboardInterrupt:
             for fut, m in futures.items():
                 if m.id not in rows:
