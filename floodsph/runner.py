@@ -193,7 +193,7 @@ def _run(case: Case, run_dir: Path, progress: bool, log, resume=None, manifest=N
     log(f"  {p.count(KIND_FLUID)} fluid + {p.count(KIND_WALL)} wall particles, dx = {c.dx:g} m, "
         f"h = {c.h:.4g} m, c0 = {c.c0:.4g} m/s, α = {c.alpha:g}, density diffusion: {c.density_diffusion}")
     callbacks = []
-    writer = None
+    writer = gauges = None
     if cfg.output.hdf5 or cfg.output.vtk:
         writer = FrameWriter(run_dir, c.dim, vtk=cfg.output.vtk, hdf5=cfg.output.hdf5, attrs=frame_attrs(case),
                              resume=resuming, manifest=manifest)
@@ -203,7 +203,10 @@ def _run(case: Case, run_dir: Path, progress: bool, log, resume=None, manifest=N
         gauges = GaugeRecorder(run_dir, cfg.gauge, c.h, c.dim,
                                (float(case.domain_min[z_axis]), float(case.domain_max[z_axis])), c.dx,
                                threshold=cfg.output.surface_threshold, resume=resuming, manifest=manifest)
-        callbacks.append(lambda index, time, particles: gauges.record(time, particles))
+        if cfg.time.gauge_interval is None:
+            callbacks.append(lambda index, time, particles: gauges.record(time, particles))
+        else:  # sampled on their own schedule (Simulation.on_sample), written at the frames
+            callbacks.append(lambda index, time, particles: gauges.flush())
     bar = ProgressBar(cfg.time.t_end, label=cfg.case.name, enabled=progress)
     coupler = None
     if cfg.coupling is not None:
@@ -219,6 +222,8 @@ def _run(case: Case, run_dir: Path, progress: bool, log, resume=None, manifest=N
         coupler = SewerCoupler(case, run_dir, replay=replay, log=log)
         callbacks.append(lambda index, time, particles: write_exchange_csv(run_dir, coupler.rows))
     sim = Simulation(case, on_frame=callbacks, progress=bar, log=log, profile=profile, coupler=coupler)
+    if gauges is not None and cfg.time.gauge_interval is not None:
+        sim.on_sample.append(lambda time, particles: gauges.record(time, particles, write=False))
     if resuming:
         index, time, balance = resume
         sim.resume_at(time, index, balance["initial"], balance["in"], balance["out"], balance["left"])
@@ -256,11 +261,12 @@ def _run(case: Case, run_dir: Path, progress: bool, log, resume=None, manifest=N
         _best_effort_summary(sim, run_dir, manifest)
         raise OutputWriteError(run_dir, exc, sim.time) from None
     finally:
-        if writer is not None:
-            try:
-                writer.close()
-            except OSError:
-                pass
+        for output in (writer, gauges):  # gauges: the samples taken since the last frame
+            if output is not None:
+                try:
+                    output.close()
+                except OSError:
+                    pass
     summary = sim.summary()
     write_summary(run_dir / SUMMARY_NAME, summary, manifest=manifest)
     log(f"  {summary['steps']} steps to t = {summary['t_reached_s']:.4g} s in {summary['wall_time_s']:.1f} s "

@@ -69,6 +69,9 @@ class Simulation:
     including t = 0; ``progress`` is an object with ``update(dt, t, steps)`` and ``close()``.
     ``pair_loop`` selects the RateEvaluator's pair loop ("symmetric" or the "gather" reference).
     ``profile``: time every phase of the step (floodsph.profiling); the summary then has a "profile" entry.
+    ``on_sample(time, particles)`` callbacks (gauges sampled more often than the frames) fire at t = 0 and
+    after the first step at or after each multiple of ``time.gauge_interval``, when the case sets one;
+    the sampling never shortens a step.
     ``coupler``: an exchange with a sewer network (floodsph.coupling.coupler.SewerCoupler) that the time
     loop steps to exactly and calls at each of its exchange times; a stop request then waits for one.
     """
@@ -97,6 +100,9 @@ class Simulation:
         tcfg = case.config.time
         self.schedule = OutputSchedule(tcfg.t_end, tcfg.output_interval, tcfg.output_times)
         self.on_frame = list(on_frame)
+        self.on_sample: list = []
+        self.sample_interval = tcfg.gauge_interval  #: [s], None: no sampling between frames
+        self._next_sample = 0.0  #: the time [s] at or after which the next sample is due
         self.progress = progress
         self.time = 0.0
         self.stats = RunStats()
@@ -140,6 +146,7 @@ class Simulation:
         self.stats.frames = int(frame_index)
         self.stats.t_reached_s = self.time
         self.schedule.skip_through(self.time)
+        self._next_sample = self.time
         self.mass_initial_kg = float(mass_initial_kg)
         self.mass_removed_kg = float(mass_removed_kg)
         if self.open_bc is not None:
@@ -160,6 +167,22 @@ class Simulation:
         sound = np.empty(p.n)
         prr = np.empty(p.n)
         update_pressure(p.rho, p.press, sound, prr, p.n, c.rho0, c.B, c.c0, c.gamma)
+
+    def _sample_due(self) -> bool:
+        """Whether the ``on_sample`` callbacks are due at the current time (see the class docstring)."""
+        return (self.sample_interval is not None and bool(self.on_sample)
+                and self.time >= self._next_sample * (1.0 - 1e-12) - 1e-12)
+
+    def _sample(self) -> None:
+        """Call the ``on_sample`` callbacks at the current time; the next sample is due at the next multiple
+        of the interval after it."""
+        t0 = _time.perf_counter()
+        self.refresh_pressure()
+        for callback in self.on_sample:
+            callback(self.time, self.particles)
+        k = math.floor(self.time / self.sample_interval * (1.0 + 1e-12) + 1e-12) + 1
+        self._next_sample = k * self.sample_interval
+        self.stats.output_time_s += _time.perf_counter() - t0
 
     def _emit_frame(self) -> None:
         t0 = _time.perf_counter()
@@ -234,6 +257,8 @@ class Simulation:
         coupler = self.coupler
         if coupler is not None:
             coupler.begin(self)
+        if self._sample_due():
+            self._sample()
         self._emit_frame()
         s.output_time_s = 0.0  # count only output written inside the time loop
         loop_start = _time.perf_counter()
@@ -276,6 +301,9 @@ class Simulation:
                 if coupler is not None and coupler.reached(t_new):
                     with timer.phase("coupling"):
                         coupler.sync(self)
+                if self._sample_due():
+                    with timer.phase("output"):
+                        self._sample()
                 if self.schedule.reached(t_new):
                     with timer.phase("output"):
                         self._emit_frame()

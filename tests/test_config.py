@@ -57,8 +57,8 @@ def test_every_builtin_case_loads_with_its_one_line_description_and_cited_source
         assert path.read_text().startswith("#"), f"{name}: header comment citing the source"
         cfg = load_case_config(name)
         assert cfg.case.name == name and cfg.case.description == desc and cfg.case.source
-        # channel-flow is a closed conduit without gravity (no hydrostatic gradient); one case is 3D
-        d = 3 if name.endswith("-3d") else 2
+        # channel-flow is a closed conduit without gravity (no hydrostatic gradient); two cases are 3D
+        d = 3 if name.endswith("-3d") or name == "spheric-test2" else 2
         expected = [0.0] * d if name == "channel-flow" else [0.0] * (d - 1) + [-9.81]
         assert cfg.dim == d and cfg.physics.gravity == expected
         assert resolve_case_source(name) == path

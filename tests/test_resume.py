@@ -82,3 +82,29 @@ def test_the_validation_report_says_when_a_run_was_resumed(tmp_path):
     text = (out / "report.md").read_text()
     assert "(resumed part)" in text
     assert "for the part resumed (`floodsph resume`) from t = 0.1 s only" in text
+
+
+def test_gauges_sampled_between_frames_leave_the_run_unchanged_and_resume_to_the_same_series(tmp_path):
+    """time.gauge_interval samples the gauges at the first step at or after each multiple (never shortening a
+    step): the frames equal those of a run without it, and a resumed run gives the unbroken run's series."""
+    dx, dt_gauge = 0.03, 0.005
+    base = ["time.output_interval=0.05"]
+    plain = tmp_path / "plain"
+    run_case("lobovsky", out=plain, dx=dx, t_end=0.2, overrides=base, progress=False, log=lambda m: None)
+    whole, split, summary = _pieces("lobovsky", tmp_path, 0.1, 0.2, dx, base + [f"time.gauge_interval={dt_gauge}"])
+    _, _, a = _state(plain)
+    _, _, b = _state(whole)
+    for key in a:
+        np.testing.assert_array_equal(b[key], a[key], err_msg=key)
+    for name in ("H2", "P1"):
+        _, g = read_gauge_csv(whole / "gauges" / f"{name}.csv")
+        t = g["time_s"]
+        k = np.arange(len(t))
+        assert len(t) == round(0.2 / dt_gauge) + 1 and t[0] == 0.0
+        assert np.all(t >= k * dt_gauge - 1e-12) and np.all(t - k * dt_gauge < summary["dt_max_s"] * 1.0001)
+        _, gs = read_gauge_csv(split / "gauges" / f"{name}.csv")
+        np.testing.assert_allclose(gs["time_s"], t, rtol=0, atol=1e-12)
+        for col in g:
+            np.testing.assert_allclose(gs[col], g[col], rtol=1e-9, atol=1e-9, err_msg=f"{name} {col}")
+        _, gp = read_gauge_csv(plain / "gauges" / f"{name}.csv")  # the frames' samples are among them
+        assert len(gp["time_s"]) == 5

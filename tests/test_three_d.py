@@ -146,6 +146,18 @@ def test_3d_shapes_in_a_2d_case_are_refused_on_their_field(entry, field, words):
     assert any(p == field and words in m for p, m in err.value.problems), err.value.problems
 
 
+@pytest.mark.parametrize("opening", [{"center": [5.98, 0.15], "radius": 0.05}, {"center": [3.0, 0.15], "radius": 1e300},
+                                     {"min": [2.9, -0.1], "max": [3.1, 0.1]}])
+def test_a_plate_opening_that_reaches_outside_its_plate_is_refused_on_its_field(opening):
+    with pytest.raises(CaseConfigError) as err:
+        load_case_config("manhole-street-3d", overrides=[f"wall.0.openings=[{_inline(opening)}]"])
+    assert any(p == "wall[0].openings[0]" and "outside the plate" in m for p, m in err.value.problems)
+
+
+def _inline(table: dict) -> str:
+    return "{" + ", ".join(f"{k} = {v!r}" for k, v in table.items()) + "}"
+
+
 def test_a_tiny_3d_dam_break_runs_end_to_end_through_the_command_line(tmp_path, capsys):
     case = tmp_path / "dam3d.toml"
     case.write_text("""

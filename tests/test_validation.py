@@ -740,3 +740,74 @@ def test_bore_front_is_the_last_station_above_the_depth():
     assert bore_front(x, eta, 0.035) == pytest.approx(6.87)
     assert math.isnan(bore_front(x, np.full_like(x, 0.02), 0.035))
     assert bore_front(x, np.where(x < 3.0, np.nan, eta), 0.035) == pytest.approx(6.87)  # dry stations ignored
+
+
+# ----------------------------------------------------------------------------- SPHERIC Test 2
+
+SPHERIC_CSV = "validation/spheric_test2_kleefsman2005_dambreak_obstacle.csv"
+
+
+def _synthetic_impact_run(root: Path, shift_h: float = 0.0, delay_s: float = 0.0, noise_pa: float = 0.0) -> Path:
+    """A fake spheric-test2 run folder: its config.toml and gauges H1..H4, P1..P8 copied from the experiment
+    sampled every 2 ms (heights + ``shift_h`` [m]; pressures delayed by ``delay_s`` [s], plus alternating
+    ± ``noise_pa`` [Pa], the sample-to-sample noise of an SPH pressure; NaN where the experiment's is ≤ 0)."""
+    from floodsph.config.load import config_to_toml, load_case_config
+
+    run = root / f"impact_{shift_h:g}_{delay_s:g}_{noise_pa:g}"
+    (run / "gauges").mkdir(parents=True)
+    (run / "config.toml").write_text(config_to_toml(load_case_config("spheric-test2")), encoding="utf-8")
+    cols = load_reference_csv(SPHERIC_CSV)[1]
+    t = np.arange(0.0, 6.0 + 1e-9, 0.002)
+    for k in range(1, 5):
+        h = np.interp(t, cols["time_s"], cols[f"H{k}_m"]) + shift_h
+        rows = "\n".join(f"{a:.10g},{b:.10g}" for a, b in zip(t, h))
+        (run / "gauges" / f"H{k}.csv").write_text(f"# fake gauge\ntime_s,eta_m\n{rows}\n", encoding="utf-8")
+    for k in range(1, 9):
+        p = np.interp(t - delay_s, cols["time_s"], cols[f"P{k}_Pa"]) + noise_pa * (-1.0) ** np.arange(t.size)
+        p = np.where(p > 0.0, p, np.nan)
+        rows = "\n".join(f"{a:.10g},{b:.10g}" for a, b in zip(t, p))
+        (run / "gauges" / f"P{k}.csv").write_text(f"# fake gauge\ntime_s,pressure_pa\n{rows}\n", encoding="utf-8")
+    return run
+
+
+def test_running_mean_keeps_a_constant_spreads_a_spike_over_its_window_and_first_peak_is_the_window_max():
+    from floodsph.validation.impact import first_peak, running_mean
+
+    t = np.arange(0.0, 1.0, 0.001)
+    np.testing.assert_allclose(running_mean(t, np.full(t.size, 3.0), 0.01), 3.0)
+    spike = np.zeros(t.size)
+    spike[500] = 11.0
+    smooth = running_mean(t, spike, 0.01)  # ±5 ms: 11 samples
+    assert smooth.max() == pytest.approx(1.0) and np.count_nonzero(smooth) == 11
+    assert smooth.sum() == pytest.approx(11.0)
+    np.testing.assert_array_equal(running_mean(t, spike, 0.0), spike)
+    assert first_peak(t, spike, (0.0, 0.4)) == (0.0, 0.0)
+    assert first_peak(t, spike, (0.4, 0.6)) == (pytest.approx(0.5), 11.0)
+    assert all(math.isnan(v) for v in first_peak(t, spike, (2.0, 3.0)))
+
+
+def test_spheric_test2_passes_a_copy_of_the_experiment_and_fails_heights_too_high_or_a_late_impact(tmp_path):
+    from floodsph.validation.impact import score_impact
+
+    problem = PROBLEMS["spheric-test2"]
+    metrics, panels, notes = score_impact(_synthetic_impact_run(tmp_path, noise_pa=400.0), problem)
+    judged = [m for m in metrics if m.passed is not None]
+    assert len(judged) == 5 and all(m.passed for m in judged)
+    heights = [m for m in judged if m.reference.endswith(" h")]
+    assert len(heights) == 4 and all(m.mpe_pct < 0.5 and m.n_points == 6000 for m in heights)
+    peak = next(m for m in judged if "first peak" in m.reference)
+    # the smoothed impact is a plateau ≈ 10 ms wide: 2 ms sampling and the noise move its maximum by a few ms
+    assert "P1" in peak.reference and float(re.search(r"\|Δt\| = ([\d.]+) s", peak.detail).group(1)) <= 0.01
+    assert len([m for m in metrics if m.passed is None]) == 8  # the pressures' RMSE rows: report only
+    assert [p.filename for p in panels] == [f"spheric-test2_{g}.png" for g in
+                                           ("H1", "H2", "H3", "H4", "P1", "P2", "P3", "P4", "P5", "P6", "P7", "P8")]
+    assert any("running mean" in n for n in notes)
+    high, _, _ = score_impact(_synthetic_impact_run(tmp_path, shift_h=0.066), problem)  # 12 % of 0.55 m
+    assert all(not m.passed for m in high if m.reference.endswith(" h"))
+    assert all(m.mpe_pct == pytest.approx(12.0, abs=0.1) for m in high if m.reference.endswith(" h"))
+    late, _, _ = score_impact(_synthetic_impact_run(tmp_path, delay_s=0.06), problem)
+    peak = next(m for m in late if "first peak" in m.reference)
+    assert not peak.passed and float(re.search(r"\|Δt\| = ([\d.]+) s", peak.detail).group(1)) == pytest.approx(
+        0.06, abs=0.003)
+    on_time, _, _ = score_impact(_synthetic_impact_run(tmp_path, delay_s=0.04), problem)
+    assert next(m for m in on_time if "first peak" in m.reference).passed

@@ -148,12 +148,18 @@ class Time(_Model):
         description="Extra exact output times in s, each in (0, t_end] (default []); sorted on load.",
     )
     cfl: float = Field(0.2, gt=0, le=1, description="Courant number of the variable time step (default 0.2, in (0, 1]).")
+    gauge_interval: float | None = Field(
+        None, gt=0, description="Sampling interval of the [[gauge]]s in s (default: none, the gauges are sampled at "
+        "the output times; > 0, <= t_end). Each gauge is then sampled at t = 0 and at the end of the first step at or "
+        "after each multiple, at that step's time: the sampling never shortens a step, so it leaves the run unchanged. "
+        "The gauge CSVs are rewritten at each output time.",
+    )
 
-    @field_validator("output_interval")
+    @field_validator("output_interval", "gauge_interval")
     @classmethod
-    def _interval(cls, v: float, info: ValidationInfo) -> float:
+    def _interval(cls, v: float | None, info: ValidationInfo) -> float | None:
         t_end = info.data.get("t_end")
-        if t_end is not None and v > t_end:
+        if v is not None and t_end is not None and v > t_end:
             raise ValueError(f"{v:g} s is longer than time.t_end={t_end:g} s")
         return v
 
@@ -399,6 +405,13 @@ class WallPlate(_Wall):
     @model_validator(mode="after")
     def _extent(self) -> "WallPlate":
         _check_max_gt_min(self.min, self.max)
+        for k, o in enumerate(self.openings):  # an opening is a hole in this plate, so it lies within it
+            lo, hi = ((o.min, o.max) if o.radius is None else
+                      ([c - o.radius for c in o.center], [c + o.radius for c in o.center]))
+            if any(a < b - OPENING_TOL for a, b in zip(lo, self.min)) or any(
+                    a > b + OPENING_TOL for a, b in zip(hi, self.max)):
+                raise CaseConfigError([(f"openings[{k}]", f"reaches outside the plate [{self.min[0]:g}, "
+                                        f"{self.min[1]:g}]–[{self.max[0]:g}, {self.max[1]:g}] m")])
         return self
 
 

@@ -85,7 +85,8 @@ class _Gauge:
 
 
 class GaugeRecorder:
-    """Samples gauges and keeps ``run_dir/gauges/<name>.csv`` for each, rewritten atomically per record.
+    """Samples gauges and keeps ``run_dir/gauges/<name>.csv`` for each, rewritten atomically at each
+    record (or, for samples taken with ``write=False``, at the next :meth:`flush`).
 
     ``gauges``: objects (or dicts) with ``kind`` = "surface" (``name``, ``x`` [m]; (x, y) in 3D) or
     "point" (``name``, ``position`` [m], ``quantities`` ⊂ {"pressure", "velocity", "density"}).
@@ -131,8 +132,9 @@ class GaugeRecorder:
     def path(self, name: str) -> Path:
         return self.dir / f"{name}.csv"
 
-    def record(self, time: float, particles: ParticleSet) -> dict[str, list[float]]:
-        """Sample every gauge at simulated time ``time`` [s]; returns {name: row} and rewrites the CSVs."""
+    def record(self, time: float, particles: ParticleSet, write: bool = True) -> dict[str, list[float]]:
+        """Sample every gauge at simulated time ``time`` [s]; returns {name: row}. The rows at or after
+        ``time`` (a resumed run's) are replaced; ``write``: rewrite the CSVs now (else at :meth:`flush`)."""
         if not self.gauges:
             return {}
         n = particles.n
@@ -161,18 +163,29 @@ class GaugeRecorder:
                 if "density" in g.quantities:
                     row.append(float(v[1 + self.dim]))
                 out[g.name] = row
+        for g in self.gauges:
+            if g.rows and g.rows[-1][0] >= time:
+                g.rows = [r for r in g.rows if r[0] < time]
+            g.rows.append(out[g.name])
+        if write:
+            self.flush()
+        return out
+
+    def flush(self) -> None:
+        """Rewrite every gauge CSV (atomically) with the rows sampled so far."""
+        if not self.gauges:
+            return
         with recorded(self.manifest, *(self.path(g.name) for g in self.gauges)):
             for g in self.gauges:
-                g.rows = [r for r in g.rows if r[0] < time] + [out[g.name]]
                 self._write(g)
-        return out
 
     def _write(self, g: _Gauge) -> None:
         lines = [g.comment, ",".join(g.columns)] + [",".join(_fmt(v) for v in r) for r in g.rows]
         atomic_write_text(self.path(g.name), "\n".join(lines) + "\n")
 
     def close(self) -> None:
-        """Nothing is buffered: every record already rewrote the CSVs."""
+        """Write the rows sampled since the last flush."""
+        self.flush()
 
 
 def _read_rows(path: Path, ncol: int) -> list[list[float]]:

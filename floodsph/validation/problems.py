@@ -12,6 +12,7 @@ from floodsph.validation.channel import score_channel
 from floodsph.validation.figures import ANALYTICAL_STYLE, REFERENCE_STYLE
 from floodsph.validation.gauges import score_gauges
 from floodsph.validation.hydrostatic import score_hydrostatic
+from floodsph.validation.impact import score_impact
 from floodsph.validation.jet import LAYER, X_JET, score_jet
 from floodsph.validation.profiles import score_profiles
 from floodsph.validation.spec import (
@@ -20,6 +21,7 @@ from floodsph.validation.spec import (
     ChannelParams,
     GaugeParams,
     HydrostaticParams,
+    ImpactParams,
     JetParams,
     Problem,
     ProfileParams,
@@ -203,6 +205,35 @@ MANHOLE_STREET_3D = Problem(
            "the jet spreads across the street.",),
 )
 
+SPHERIC_TEST2 = Problem(
+    name="spheric-test2",
+    title="SPHERIC Test 2: 3D dam break on a box obstacle (Kleefsman et al. 2005), water heights and pressures",
+    case="spheric-test2",
+    score=score_impact,
+    tolerance="RMSE ≤ 10 % of the 0.55 m depth at H1–H4 over t ∈ [0, 6] s, and the first P1 peak within 0.05 s of "
+              "the experiment's",
+    target_dx=0.03,
+    params=ImpactParams(
+        reference_file="validation/spheric_test2_kleefsman2005_dambreak_obstacle.csv",
+        reference_label="Kleefsman 2005",
+        heights=("H1", "H2", "H3", "H4"),
+        pressures=("P1", "P2", "P3", "P4", "P5", "P6", "P7", "P8"),
+        depth_m=0.55,
+        window=(0.0, 6.0),
+        tolerance_pct=10.0,
+        peak_gauge="P1",
+        peak_window=(0.0, 1.0),
+        peak_tolerance_s=0.05,
+        filter_s=0.01,
+    ),
+    notes=(
+        "Experiment: MARIN (Kleefsman et al. 2005), the SPHERIC Test 2 data; heights H1–H4 on the tank's centre "
+        "line y = 0.5 m, pressures P1–P4 on the box's front face and P5–P8 on its top. The first P1 peak is the "
+        "impact of the dam-break front on the box (≈ 0.42 s in the experiment); the rows for P2–P8 and the RMSE "
+        "of the pressures are report only.",
+    ),
+)
+
 # --------------------------------------------------------------------------- classic checks
 
 DAMBREAK_DRY = Problem(
@@ -302,7 +333,7 @@ CHANNEL_FLOW = Problem(
 
 PROBLEMS: dict[str, Problem] = {p.name: p for p in (
     DAMBREAK_WETBED, JET_TANK, INFLOW_WETBED, DAMBREAK_INFLOW, DAMBREAK_DRY, DAMBREAK_STOKER, HYDROSTATIC, LOBOVSKY,
-    CHANNEL_FLOW, MANHOLE_STREET_3D,
+    CHANNEL_FLOW, MANHOLE_STREET_3D, SPHERIC_TEST2,
 )}
 
 

@@ -187,8 +187,36 @@ class ChannelParams:
         return []
 
 
-ProblemParams = Union[ProfileParams, JetParams, SurgeParams, HydrostaticParams, GaugeParams, ChannelParams]
-P = TypeVar("P", ProfileParams, JetParams, SurgeParams, HydrostaticParams, GaugeParams, ChannelParams)
+@dataclass(frozen=True)
+class ImpactParams:
+    """A 3D dam break on an obstacle (SPHERIC Test 2): water heights and pressures [SI units] against
+    one experimental file (time column ``time_s``; columns ``<gauge>_m`` and ``<gauge>_Pa``).
+
+    Each gauge of ``heights`` is scored over t ∈ ``window`` [s]; pass = RMSE ≤ ``tolerance_pct`` [%]
+    of ``depth_m`` (the initial water depth). The pressure gauge ``peak_gauge``'s first peak (the
+    maximum over t ∈ ``peak_window``, both series smoothed by a centred running mean over
+    ``filter_s`` [s]) must come within ``peak_tolerance_s`` [s] of the experiment's; every gauge of
+    ``pressures`` is reported (peaks raw and smoothed, RMSE over ``window``)."""
+
+    reference_file: str
+    reference_label: str
+    heights: tuple[str, ...]
+    pressures: tuple[str, ...]
+    depth_m: float
+    window: tuple[float, float] = (0.0, 6.0)
+    tolerance_pct: float = 10.0
+    peak_gauge: str = "P1"
+    peak_window: tuple[float, float] = (0.0, 1.0)
+    peak_tolerance_s: float = 0.05
+    filter_s: float = 0.01
+
+    def reference_files(self, times) -> list[str]:
+        return [self.reference_file]
+
+
+ProblemParams = Union[ProfileParams, JetParams, SurgeParams, HydrostaticParams, GaugeParams, ChannelParams,
+                      ImpactParams]
+P = TypeVar("P", ProfileParams, JetParams, SurgeParams, HydrostaticParams, GaugeParams, ChannelParams, ImpactParams)
 
 
 # --------------------------------------------------------------------------- the problem

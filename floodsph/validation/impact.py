@@ -1,0 +1,144 @@
+"""Scoring a 3D dam break on an obstacle (SPHERIC Test 2, Kleefsman et al. 2005): water heights and pressures vs the experiment.
+
+Heights: each surface gauge's ``eta_m`` minus the first fluid block's bottom, against the column
+``<gauge>_m`` of the experiment, scored by :func:`floodsph.analysis.metrics.gauge_errors` over the
+experiment's samples with t in the window; ``mpe_pct`` = 100 · RMSE / depth (the RMSE as a percentage
+of the initial depth, **not** a mean percentage error: the downstream gauges read 0 before the wave
+arrives), pass = ≤ the tolerance.
+
+Pressures (point gauges, ``pressure_pa``; a sample with no fluid within 2h is a dry sensor, p = 0):
+both series are smoothed by the same centred running mean over ``filter_s`` (the SPHERIC practice of
+averaging a noisy SPH pressure over a short window; the raw peaks are reported beside). The judged
+quantity is the time of the first peak of ``peak_gauge`` (the maximum over ``peak_window``):
+``mpe_pct`` = 100 · |Δt| / t_exp, tolerance 100 · peak_tolerance_s / t_exp, so that it passes when
+|Δt| ≤ peak_tolerance_s. Every gauge also gets a report-only RMSE over the window, as a percentage
+of ρ0 g depth (``rmse_m``: as a pressure head).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from floodsph.analysis.metrics import gauge_errors, judge
+from floodsph.analysis.references import reference_columns
+from floodsph.validation.figures import REPEAT_COLORS, SPH_COLOR
+from floodsph.validation.results import Metric, Panel
+from floodsph.validation.runs import first_fluid_box, gauge_csv, gravity_magnitude, read_config
+from floodsph.validation.spec import N_STATIONS, ImpactParams, Problem
+
+
+def running_mean(t: np.ndarray, values: np.ndarray, width_s: float) -> np.ndarray:
+    """Centred running mean of ``values`` sampled at times ``t`` [s] (increasing, any spacing) over a
+    window ``width_s`` [s]: each sample becomes the mean of the samples within ±width_s/2 of it.
+    ``width_s`` ≤ 0 returns the values unchanged."""
+    t, values = np.asarray(t, float), np.asarray(values, float)
+    if width_s <= 0.0 or t.size == 0:
+        return values.copy()
+    csum = np.concatenate([[0.0], np.cumsum(values)])
+    lo = np.searchsorted(t, t - 0.5 * width_s, side="left")
+    hi = np.searchsorted(t, t + 0.5 * width_s, side="right")
+    return (csum[hi] - csum[lo]) / (hi - lo)
+
+
+def first_peak(t: np.ndarray, values: np.ndarray, window: tuple[float, float]) -> tuple[float, float]:
+    """(time [s], value) of the maximum of ``values`` over t ∈ ``window``; (NaN, NaN) if no sample is in it."""
+    t, values = np.asarray(t, float), np.asarray(values, float)
+    use = (t >= window[0]) & (t <= window[1]) & np.isfinite(values)
+    if not use.any():
+        return float("nan"), float("nan")
+    i = int(np.argmax(np.where(use, values, -np.inf)))
+    return float(t[i]), float(values[i])
+
+
+def _pressure_series(run_dir: Path, name: str) -> tuple[np.ndarray, np.ndarray]:
+    cols = gauge_csv(run_dir, name)
+    if cols is None or "pressure_pa" not in cols:
+        return np.array([]), np.array([])
+    return cols["time_s"], np.nan_to_num(cols["pressure_pa"], nan=0.0)
+
+
+def score_impact(run_dir: Path, problem: Problem, n: int = N_STATIONS):
+    """Water heights (judged) and pressures (the first peak of one gauge judged, the rest reported) of
+    a run against the experiment (see the module docstring). Returns (metrics, panels, notes)."""
+    prm = problem.params_as(ImpactParams)
+    run_dir = Path(run_dir)
+    cfg = read_config(run_dir)
+    z0 = float(first_fluid_box(cfg)[0][-1])
+    depth, tol, window = float(prm.depth_m), float(prm.tolerance_pct), tuple(prm.window)
+    rho_g_depth = float(cfg.physics.rho0) * gravity_magnitude(cfg) * depth
+    ref = reference_columns(prm.reference_file)
+    t_ref = ref["time_s"]
+    dx = float(cfg.particles.dx)
+    metrics, panels, notes = [], [], []
+    for gauge in prm.heights:
+        cols = gauge_csv(run_dir, gauge)
+        if cols is None:
+            notes.append(f"no gauge CSV gauges/{gauge}.csv in the run folder")
+            t, h = np.array([]), np.array([])
+        else:
+            t, h = cols["time_s"], cols["eta_m"] - z0
+        column = f"{gauge}_m"
+        e = gauge_errors(t, h / depth, t_ref, ref[column] / depth, depth, window)
+        passed = bool(judge(e["pct"], tol)) if e["n"] else False
+        metrics.append(Metric(
+            reference=f"{prm.reference_label} {column} / SPH gauge {gauge} h", time=None, rmse_m=e["rmse_m"],
+            mpe_pct=e["pct"], tolerance_mpe_pct=tol, passed=passed, n_points=e["n"],
+            detail=(f"RMSE = {e['pct']:.3g} % of the {depth:g} m depth over {e['n']} samples, t ∈ [{window[0]:g}, "
+                    f"{window[1]:g}] s; max |Δh| = {e['max_abs_m']:.3g} m at t = {e['T_at_max']:.3g} s")))
+        panels.append(Panel(
+            filename=f"{problem.name}_{gauge}.png", title=f"{problem.name}: water height {gauge}, Δl = {dx:.4g} m",
+            xlabel="t [s]", ylabel="h [m]", span=window, xlim=(0.0, window[1] + 0.5),
+            lines=[{"x": t_ref, "y": ref[column], "label": f"{prm.reference_label} {gauge}",
+                    "color": REPEAT_COLORS[0], "lw": 0.9},
+                   {"x": t, "y": h, "label": f"SPH {gauge}", "color": SPH_COLOR, "lw": 1.5}]))
+    width = float(prm.filter_s)
+    for gauge in prm.pressures:
+        t, p = _pressure_series(run_dir, gauge)
+        if t.size == 0:
+            notes.append(f"no pressure in gauges/{gauge}.csv of the run folder")
+        column = f"{gauge}_Pa"
+        p_ref = ref[column]
+        p_s, p_ref_s = running_mean(t, p, width), running_mean(t_ref, p_ref, width)
+        t_pk, v_pk = first_peak(t, p_s, prm.peak_window)
+        t_pk_ref, v_pk_ref = first_peak(t_ref, p_ref_s, prm.peak_window)
+        raw, raw_ref = first_peak(t, p, prm.peak_window)[1], first_peak(t_ref, p_ref, prm.peak_window)[1]
+        peaks = (f"first peak (max over t ∈ [{prm.peak_window[0]:g}, {prm.peak_window[1]:g}] s, {1e3 * width:g} ms "
+                 f"running mean): SPH {v_pk / 1e3:.3g} kPa at {t_pk:.3f} s, experiment {v_pk_ref / 1e3:.3g} kPa at "
+                 f"{t_pk_ref:.3f} s; raw peaks SPH {raw / 1e3:.3g} kPa, experiment {raw_ref / 1e3:.3g} kPa")
+        if gauge == prm.peak_gauge:
+            dt = abs(t_pk - t_pk_ref)
+            tol_pct = 100.0 * prm.peak_tolerance_s / t_pk_ref
+            metrics.append(Metric(
+                reference=f"{prm.reference_label} {column} / SPH gauge {gauge}: time of the first peak", time=None,
+                rmse_m=float("nan"), mpe_pct=100.0 * dt / t_pk_ref, tolerance_mpe_pct=tol_pct,
+                passed=bool(math.isfinite(dt) and dt <= prm.peak_tolerance_s * (1 + 1e-12)), n_points=1,
+                detail=(f"|Δt| = {dt:.3f} s (tolerance {prm.peak_tolerance_s:g} s = {tol_pct:.3g} % of the "
+                        f"experiment's {t_pk_ref:.3f} s); {peaks}")))
+        e = gauge_errors(t, p_s / rho_g_depth, t_ref, p_ref_s / rho_g_depth, 1.0, window)  # in units of ρ0 g depth
+        metrics.append(Metric(
+            reference=f"{prm.reference_label} {column} / SPH gauge {gauge} p", time=None,
+            rmse_m=e["rmse_m"] * depth, mpe_pct=e["pct"], n_points=e["n"],
+            detail=(f"RMSE of the smoothed pressure = {e['pct']:.3g} % of ρ0 g depth = {rho_g_depth:.4g} Pa over "
+                    f"{e['n']} samples, t ∈ [{window[0]:g}, {window[1]:g}] s (report only); {peaks}")))
+        panels.append(Panel(
+            filename=f"{problem.name}_{gauge}.png", title=f"{problem.name}: pressure {gauge}, Δl = {dx:.4g} m",
+            xlabel="t [s]", ylabel="p [kPa]", span=prm.peak_window, xlim=(0.0, window[1] + 0.5),
+            lines=[{"x": t_ref, "y": p_ref / 1e3, "label": f"{prm.reference_label} {gauge}", "color": "0.6",
+                    "lw": 0.5},
+                   {"x": t_ref, "y": p_ref_s / 1e3, "label": f"{prm.reference_label} {gauge}, {1e3 * width:g} ms mean",
+                    "color": REPEAT_COLORS[0], "lw": 1.0},
+                   {"x": t, "y": p_s / 1e3, "label": f"SPH {gauge}, {1e3 * width:g} ms mean", "color": SPH_COLOR,
+                    "lw": 1.5}]))
+    sample = cfg.time.gauge_interval if cfg.time.gauge_interval is not None else cfg.time.output_interval
+    notes.append(
+        f"Heights: h = η − {z0:g} m (surface gauges, threshold η) at the experiment's samples with t ∈ "
+        f"[{window[0]:g}, {window[1]:g}] s; mpe_pct is 100·RMSE/depth (depth {depth:g} m), not a mean percentage "
+        f"error; pass = RMSE ≤ {tol:g} % of the depth at every gauge. Pressures: SPH point gauges (Shepard average "
+        f"over the fluid within 2h of the sensor: at a wall a one-sided average), sampled every {sample:g} s; both "
+        f"series smoothed by a {1e3 * width:g} ms centred running mean; judged: the time of {prm.peak_gauge}'s first "
+        f"peak within {prm.peak_tolerance_s:g} s of the experiment's (mpe_pct = 100·|Δt|/t_exp); the other rows "
+        "are report only.")
+    return metrics, panels, notes
