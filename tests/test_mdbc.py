@@ -133,3 +133,110 @@ def test_default_walls_are_mdbc_in_2d_and_slip_needs_mdbc():
                                          overrides=MDBC + ['physics.density_diffusion="none"'])).warnings
     assert any("density_diffusion" in w for w in warned)
     assert not build_case(cfg).warnings  # the defaults (mDBC with Fourtakas δ-SPH) are consistent
+
+
+# ----------------------------------------------------------------------------- 3D
+
+def _round_tank(dx: float, condition: str, t_end: float = 1.0, depth: float = 0.2) -> dict:
+    """Still water ``depth`` m deep in a cylinder of radius 0.12 m with a bottom (3D), δ-SPH Fourtakas."""
+    from floodsph.config.load import validate_config
+
+    return validate_config({
+        "case": {"name": "round-tank"}, "domain": {"min": [-0.25, -0.25, -0.15], "max": [0.25, 0.25, 0.35]},
+        "particles": {"dx": dx}, "walls": {"condition": condition}, "physics": {"alpha": 0.05},
+        "time": {"t_end": t_end, "output_interval": t_end},
+        "fluid": [{"shape": "cylinder", "center": [0.0, 0.0], "radius": 0.12, "z_min": 0.0, "z_max": depth}],
+        "wall": [{"shape": "cylinder", "center": [0.0, 0.0], "radius": 0.12, "z_min": 0.0, "z_max": 0.3,
+                  "bottom": True}]})
+
+
+def test_plate_and_cylinder_ghost_nodes_are_mirror_images_through_the_wall_surface():
+    from floodsph.physics.mdbc import cylinder_wall_ghosts, plate_wall_ghosts
+
+    cfg = _round_tank(0.02, "mdbc")
+    case = build_case(cfg)
+    p = case.particles
+    wall = p.kind[:p.n] == KIND_WALL
+    pos = p.pos[:p.n][wall]
+    g, n = cylinder_wall_ghosts(pos, [0.0, 0.0], 0.12, 0.0, 0.3)
+    np.testing.assert_allclose(case.wall_ghosts.node[p.ident[:p.n][wall]], g)  # what the case builder stored
+    mid = 0.5 * (pos + g)
+    r_mid = np.hypot(mid[:, 0], mid[:, 1])
+    shell = np.hypot(pos[:, 0], pos[:, 1]) > 0.12
+    beside = shell & (pos[:, 2] > 0.0)
+    np.testing.assert_allclose(r_mid[beside], 0.12, atol=1e-12)  # the mirror point is on the inner radius
+    np.testing.assert_allclose(g[beside, 2], pos[beside, 2])
+    bottom = ~shell
+    np.testing.assert_allclose(mid[bottom, 2], 0.0, atol=1e-12)  # under the disk: z → −z
+    np.testing.assert_allclose(g[bottom, :2], pos[bottom, :2])
+    ring = shell & (pos[:, 2] < 0.0)  # where shell and bottom meet: through the circle r = R, z = 0
+    assert ring.any()
+    np.testing.assert_allclose(r_mid[ring], 0.12, atol=1e-12)
+    np.testing.assert_allclose(mid[ring, 2], 0.0, atol=1e-12)
+    np.testing.assert_allclose(np.linalg.norm(n, axis=1), 1.0)
+    assert np.all(np.einsum("ij,ij->i", g - pos, n) > 0)
+    plate = np.array([[0.3, 0.2, -0.01], [0.5, 0.1, -0.05]])
+    gp, npl = plate_wall_ghosts(plate, 0.0)
+    np.testing.assert_allclose(gp, [[0.3, 0.2, 0.01], [0.5, 0.1, 0.05]])
+    np.testing.assert_allclose(npl, [[0.0, 0.0, 1.0]] * 2)
+
+
+def test_3d_mdbc_wall_density_of_a_linear_field_is_exact_where_the_ghost_node_is_deep_in_the_water():
+    case = build_case(_round_tank(0.02, "mdbc"))
+    sim = Simulation(case)
+    p = sim.particles
+    sim.cell_list.sort(p, sim.scratch)
+    c = case.constants
+    z = p.pos[:p.n, 2]
+    fluid = p.kind[:p.n] == KIND_FLUID
+    node = case.wall_ghosts.node[p.ident[:p.n]]
+    # first order wherever the ghost node is more than 2h under the surface, except along the rim, where the
+    # bottom meets the shell: the ring of wall particles mirrored through the rim circle (their ghost nodes
+    # just inside the curved wall) and the ghost nodes within h of both walls (a quarter of the support
+    # filled) fall back to Shepard
+    ring = (np.hypot(p.pos[:p.n, 0], p.pos[:p.n, 1]) > 0.12) & (z < 0.0)
+    rim = (np.hypot(node[:, 0], node[:, 1]) > 0.12 - c.h) & (node[:, 2] < c.h)
+    deep = (p.kind[:p.n] == KIND_WALL) & (node[:, 2] < 0.2 - 2 * c.h) & ~ring & ~rim
+    assert np.count_nonzero(deep) > 1000
+    slope = c.rho0 * c.rho0 * 9.81 / (c.gamma * c.B)
+    p.rho[:p.n][fluid] = c.rho0 + slope * (0.2 - z[fluid])
+    p.vel[:p.n][fluid] = [0.1, -0.2, 0.05]
+    method = sim.mdbc.apply(p, sim.cell_list)
+    assert np.all(method[deep] == METHOD_FIRST_ORDER)
+    np.testing.assert_allclose(p.rho[:p.n][deep], (c.rho0 + slope * (0.2 - z))[deep], rtol=1e-12)
+    assert np.all(p.vel[:p.n][p.kind[:p.n] == KIND_WALL] == 0.0)  # slip "zero"
+    sim.mdbc.slip = 1  # no slip: v_w = −v_g (a uniform field is reproduced at the ghost node)
+    sim.mdbc.apply(p, sim.cell_list)
+    np.testing.assert_allclose(p.vel[:p.n][deep], np.tile([-0.1, 0.2, -0.05], (np.count_nonzero(deep), 1)),
+                               atol=1e-12)
+
+
+def test_3d_mdbc_holds_a_box_tank_with_no_gap_in_its_interior_and_the_pressure_head_within_4_mm():
+    """Still water 0.2 m deep in a 0.4 × 0.2 m box (3D, dx = 0.025 m, wall factor 1, δ-SPH), t = 0.5 s.
+    Measured: mDBC keeps the lowest layer 0.50 dx above the bed away from the walls, pressure-head RMSE
+    3.1 mm; the particles in the tank's corners, where three walls meet (ghost nodes with an eighth of a
+    support, Shepard values), settle to 0.22 dx. DBC, whose walls start hydrostatic and follow by continuity,
+    holds the same tank within 0.9 mm: in 3D mDBC is an option, DBC the default (docs/three-d.md)."""
+    from floodsph.config.load import validate_config
+
+    dx, depth = 0.025, 0.2
+    cfg = validate_config({
+        "case": {"name": "box-tank-3d"}, "domain": {"min": [-0.1, -0.1, -0.1], "max": [0.5, 0.3, 0.4]},
+        "particles": {"dx": dx}, "walls": {"condition": "mdbc"},
+        "physics": {"alpha": 0.05, "wall_viscosity": 1.0, "density_diffusion": "fourtakas"},
+        "time": {"t_end": 0.5, "output_interval": 0.5},
+        "fluid": [{"shape": "box", "min": [0.0, 0.0, 0.0], "max": [0.4, 0.2, depth]}],
+        "wall": [{"shape": "box", "min": [0.0, 0.0, 0.0], "max": [0.4, 0.2, 0.3], "open_top": True}]})
+    sim = Simulation(build_case(cfg))
+    mass0 = sim.particles.fluid_mass()
+    sim.run()
+    sim.refresh_pressure()
+    p = sim.particles
+    f = p.kind[:p.n] == KIND_FLUID
+    x, y, z = p.pos[:p.n][f].T
+    inner = (x > 0.1) & (x < 0.3) & (y > 0.05) & (y < 0.15)
+    assert abs(z[inner].min() / dx - 0.5) < 0.05
+    assert z.min() > 0.1 * dx  # the corners settle, nothing goes through the bed
+    rmse, _, _ = hydrostatic_errors(z, p.press[:p.n][f], depth, 1000.0, 9.81, z_max=depth - 3 * dx)
+    assert rmse < 0.004
+    assert p.fluid_mass() == pytest.approx(mass0, rel=1e-12)

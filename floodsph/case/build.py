@@ -29,7 +29,14 @@ from floodsph.config.schema import (
 from floodsph.particles import KIND_BUFFER, KIND_FLUID, KIND_WALL, ParticleSet
 from floodsph.physics.constants import PhysicsConstants, smoothing_length, sound_speed
 from floodsph.physics.eos import hydrostatic_density, tait_density
-from floodsph.physics.mdbc import WallGhosts, block_wall_ghosts, box_wall_ghosts, segment_wall_ghosts
+from floodsph.physics.mdbc import (
+    WallGhosts,
+    block_wall_ghosts,
+    box_wall_ghosts,
+    cylinder_wall_ghosts,
+    plate_wall_ghosts,
+    segment_wall_ghosts,
+)
 from floodsph.physics.zones import (
     DENSITY_EXTRAPOLATED,
     DENSITY_HYDROSTATIC,
@@ -125,12 +132,17 @@ def wall_positions(cfg: CaseConfig, j: int) -> np.ndarray:
 def wall_ghosts(cfg: CaseConfig, j: int, pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(ghost nodes, unit normals into the fluid) of the particles ``pos`` of wall ``j`` (mDBC,
     physics/mdbc.py): box walls mirror through the nearest point of the interior box (corners:
-    through the corner), segment walls across their line."""
+    through the corner), blocks through their nearest face, segment walls across their line, plates up
+    through their top surface, cylindrical shells through the nearest point of the interior cylinder."""
     w = cfg.wall[j]
     if isinstance(w, WallBox):
         return box_wall_ghosts(pos, w.min, w.max)
     if isinstance(w, WallBlock):
         return block_wall_ghosts(pos, w.min, w.max)
+    if isinstance(w, WallPlate):
+        return plate_wall_ghosts(pos, w.z)
+    if isinstance(w, WallCylinder):
+        return cylinder_wall_ghosts(pos, w.center, w.radius, w.z_min, w.z_max)
     return segment_wall_ghosts(pos, w.start, w.normal)
 
 

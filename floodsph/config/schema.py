@@ -444,7 +444,7 @@ class Walls(_Model):
     condition: Literal[WALL_CONDITIONS] = Field(  # type: ignore[valid-type]
         "mdbc", description='"mdbc": modified DBC (English et al. 2022; the default in 2D — a 3D case defaults to '
         '"dbc"), each wall particle\'s density from the first-order corrected interpolation at its ghost node '
-        "mirrored into the fluid (2D only), no gap "
+        "mirrored into the fluid, no gap "
         'between fluid and wall; "dbc": dynamic boundary condition, wall density by the continuity equation, '
         "floored at ρ0 (the study's configuration).",
     )
@@ -890,7 +890,8 @@ class CaseConfig(_Model):
             if isinstance(o.density, DensityImposed) and o.density.value is None:
                 o.density.value = self.physics.rho0
         if d != 2 and "condition" not in self.walls.model_fields_set:
-            self.walls.condition = "dbc"  # the mDBC default is 2D only (no 3D ghost-node system yet)
+            # mDBC runs in 3D too, but the 3D default stays DBC until mDBC is validated there (docs/three-d.md)
+            self.walls.condition = "dbc"
         problems = _problems(self)
         if problems:
             raise CaseConfigError(problems)
@@ -1003,8 +1004,6 @@ def _problems(cfg: CaseConfig) -> list[tuple[str, str]]:
             n = cfg.wall_layers(j)
             out.append((p, f"its {n} particle layers ({n * cfg.particles.dx:g} m thick) reach outside the domain "
                         f"{domain_txt} ({why}); the domain must include the wall layers"))
-    if cfg.walls.condition == "mdbc" and d != 2:
-        out.append(("walls.condition", '"mdbc" needs a 2D domain (the 3D 4×4 ghost-node system is not written)'))
     out += _coupling_problems(cfg)
     out += _duplicate_names(cfg.gauge, "gauge")
     for k, gg in enumerate(cfg.gauge):

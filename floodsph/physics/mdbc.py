@@ -1,4 +1,4 @@
-"""Modified dynamic boundary condition, mDBC (METHOD.md, "Solid walls"; English et al. 2022).
+"""Modified dynamic boundary condition, mDBC (METHOD.md, "Solid walls"; English et al. 2022), in 2D and 3D.
 
 Each wall particle w has a ghost node x_g mirrored into the fluid through the wall surface, which
 lies dx/2 in front of the first wall layer (the [[wall]] surface of the case file):
@@ -23,6 +23,8 @@ and, by the slip mode, its velocity (fixed walls, wall velocity 0):
 v_g is the first-order value at the ghost node (not Taylor-moved to x_w). Fallbacks as the
 buffer extrapolation: Shepard ρ_g (and v_g) when |det Â| < det_min or fewer than n_shepard_min
 fluid neighbours; with no fluid neighbour at all the wall particle is dry: ρ0 and v = 0.
+In 3D the system is the 4×4 one of the 3D buffer extrapolation (``corrected_system_3d``, solved by
+``eliminate``), with the same fallbacks.
 """
 
 from __future__ import annotations
@@ -43,6 +45,8 @@ from .extrapolation import (
     corrected_determinant,
     corrected_solution,
     corrected_sums,
+    corrected_system_3d,
+    eliminate,
 )
 
 SLIP_ZERO = 0
@@ -54,8 +58,8 @@ SLIP_MODES = {"zero": SLIP_ZERO, "no_slip": SLIP_NO_SLIP, "free_slip": SLIP_FREE
 class WallGhosts(NamedTuple):
     """Ghost geometry of the wall particles, indexed by ``ident`` (rows of non-wall ids are NaN)."""
 
-    node: np.ndarray  #: (n_ids, 2) ghost node x_g [m]
-    normal: np.ndarray  #: (n_ids, 2) unit normal n into the fluid
+    node: np.ndarray  #: (n_ids, dim) ghost node x_g [m]
+    normal: np.ndarray  #: (n_ids, dim) unit normal n into the fluid
 
 
 def block_wall_ghosts(pos: np.ndarray, lo, hi) -> tuple[np.ndarray, np.ndarray]:
@@ -88,6 +92,35 @@ def segment_wall_ghosts(pos: np.ndarray, start, normal) -> tuple[np.ndarray, np.
     n = np.asarray(normal, float)
     d = -(pos - np.asarray(start, float)) @ n
     return pos + 2.0 * d[:, None] * n, np.tile(n, (len(pos), 1))
+
+
+def plate_wall_ghosts(pos: np.ndarray, z: float) -> tuple[np.ndarray, np.ndarray]:
+    """(x_g, n) of particles ``pos`` of a plate (3D) whose top surface is at height ``z`` [m], its layers
+    below: mirrored up through the surface, x_g = x_w + 2 (z − z_w) e_z, n = e_z (also beside an opening:
+    the plate's particles there face the water above, as the rest)."""
+    g = pos.copy()
+    g[:, 2] = 2.0 * float(z) - pos[:, 2]
+    n = np.zeros_like(pos)
+    n[:, 2] = 1.0
+    return g, n
+
+
+def cylinder_wall_ghosts(pos: np.ndarray, center, radius: float, z_min: float, z_max: float) -> tuple[np.ndarray,
+                                                                                                      np.ndarray]:
+    """(x_g, n) of particles ``pos`` of a cylindrical shell (3D; fluid inside the radius, its bottom disk
+    below ``z_min`` if it has one): the mirror image through the nearest point q of the interior solid
+    cylinder r ≤ radius, z_min ≤ z ≤ z_max, x_g = 2q − x_w, n = (q − x_w)/|q − x_w|. Beside the shell q is
+    on the same radius line at the inner radius, under the bottom it is the foot on the disk, and in the
+    ring where the two meet it is on the circle r = radius, z = z_min."""
+    c = np.asarray(center, float)
+    d = pos[:, :2] - c
+    r = np.hypot(d[:, 0], d[:, 1])
+    scale = np.where(r > radius, radius / np.where(r > 0.0, r, 1.0), 1.0)
+    q = np.empty_like(pos)
+    q[:, :2] = c + d * scale[:, None]
+    q[:, 2] = np.clip(pos[:, 2], z_min, z_max)
+    v = q - pos
+    return 2.0 * q - pos, v / np.linalg.norm(v, axis=1, keepdims=True)
 
 
 @njit(cache=True)
@@ -154,10 +187,69 @@ def _mdbc_walls(pos, vel, rho, mass, kind, ident, walls, n_walls, cell_start, or
             vel[p, 1] = 0.0
 
 
-class MdbcWalls:
-    """Sets the density (and, by ``slip``, velocity) of every wall particle from its ghost node (2D).
+#: wall particles per task of the 3D mDBC pass (each task allocates its 4×4 system once)
+WALLS_PER_TASK_3D = 256
 
-    ``ghosts`` is the case's :class:`WallGhosts`; ``kern`` is ``kernel_tuple(2, h)``; ``slip`` one
+
+@njit(parallel=True, fastmath=True, cache=True)
+def _mdbc_walls_3d(pos, vel, rho, mass, kind, ident, walls, n_walls, cell_start, origin, inv_cell, nx, n1, n2, kern,
+                   ghost, normal, rho0, slip, det_min, n_shepard_min, method_used):
+    h = kern[0]
+    inv_h = kern[1]
+    alpha_d = kern[2]
+    fac_grad = kern[3]
+    n_tasks = (n_walls + WALLS_PER_TASK_3D - 1) // WALLS_PER_TASK_3D
+    for task in prange(n_tasks):
+        a = np.empty((4, 4))
+        b = np.empty((4, 4))
+        xg = np.empty(3)
+        vg = np.empty(3)
+        for j in range(task * WALLS_PER_TASK_3D, min((task + 1) * WALLS_PER_TASK_3D, n_walls)):
+            p = walls[j]
+            method_used[p] = METHOD_NONE
+            i = ident[p]
+            for k in range(3):
+                xg[k] = ghost[i, k]
+                vg[k] = 0.0
+            n_nb = corrected_system_3d(pos, vel, rho, mass, kind, cell_start, origin, inv_cell, nx, n1, n2, h, inv_h,
+                                       alpha_d, fac_grad, xg, a, b)
+            rho_w = rho0
+            if n_nb > 0:
+                shepard = a[0, 0]
+                s0, s1, s2, s3 = b[0, 0], b[0, 1], b[0, 2], b[0, 3]
+                det = eliminate(a, b, 4, 4) if n_nb >= n_shepard_min else 0.0
+                if abs(det) >= det_min:
+                    # ρ_w = ρ_g + ∇ρ_g·(x_w − x_g), with (h∇ρ)·(x_w − x_g)/h
+                    rho_w = b[0, 0]
+                    for k in range(3):
+                        rho_w += b[1 + k, 0] * (pos[p, k] - xg[k]) * inv_h
+                        vg[k] = b[0, 1 + k]
+                    method_used[p] = METHOD_FIRST_ORDER
+                elif shepard > 0.0:
+                    inv_s = 1.0 / shepard
+                    rho_w = s0 * inv_s
+                    vg[0] = s1 * inv_s
+                    vg[1] = s2 * inv_s
+                    vg[2] = s3 * inv_s
+                    method_used[p] = METHOD_SHEPARD
+            rho[p] = max(rho_w, rho0)
+            if slip == SLIP_NO_SLIP:
+                for k in range(3):
+                    vel[p, k] = -vg[k]
+            elif slip == SLIP_FREE_SLIP:
+                vn = vg[0] * normal[i, 0] + vg[1] * normal[i, 1] + vg[2] * normal[i, 2]
+                for k in range(3):
+                    vel[p, k] = vg[k] - 2.0 * vn * normal[i, k]
+            else:
+                for k in range(3):
+                    vel[p, k] = 0.0
+
+
+class MdbcWalls:
+    """Sets the density (and, by ``slip``, velocity) of every wall particle from its ghost node (2D: the
+    3×3 system, 3D: the 4×4 one).
+
+    ``ghosts`` is the case's :class:`WallGhosts`; ``kern`` is ``kernel_tuple(dim, h)``; ``slip`` one
     of :data:`SLIP_MODES`' codes; ``det_min`` / ``n_shepard_min`` as the buffer extrapolation's.
     After :meth:`apply`, ``method_used[:n]`` holds 0 (dry, or not a wall), 1 (Shepard) or 2 (first
     order) per particle. The work array is sized once (and regrown only with the particle arrays).
@@ -165,8 +257,9 @@ class MdbcWalls:
 
     def __init__(self, ghosts: WallGhosts, kern, rho0: float, slip: int = SLIP_ZERO,
                  det_min: float = DEFAULT_DET_MIN, n_shepard_min: int = DEFAULT_N_SHEPARD_MIN):
-        if ghosts.node.shape[1] != 2:
-            raise NotImplementedError("mDBC is implemented for 2D only (3×3 system)")
+        if ghosts.node.shape[1] not in (2, 3):
+            raise ValueError(f"mDBC ghost nodes must have 2 or 3 coordinates, got {ghosts.node.shape[1]}")
+        self.dim = ghosts.node.shape[1]
         self.ghosts = ghosts
         self.kern = tuple(float(k) for k in kern)
         self.rho0 = float(rho0)
@@ -183,9 +276,15 @@ class MdbcWalls:
         if self.method_used.size < particles.capacity:
             self.method_used = np.zeros(particles.capacity, dtype=np.int8)
             self._walls = np.zeros(particles.capacity, dtype=np.int64)
-        cell_start, origin, inv_cell, nx, n1, _ = cell_list.as_tuple()
+        cell_start, origin, inv_cell, nx, n1, n2 = cell_list.as_tuple()
         self.method_used[:n] = METHOD_NONE
         n_walls = wall_indices(particles.kind, n, self._walls)
+        if self.dim == 3:
+            _mdbc_walls_3d(particles.pos, particles.vel, particles.rho, particles.mass, particles.kind, particles.ident,
+                           self._walls, n_walls, cell_start, origin, inv_cell, nx, n1, n2, self.kern,
+                           self.ghosts.node, self.ghosts.normal, self.rho0, self.slip, self.det_min,
+                           self.n_shepard_min, self.method_used)
+            return self.method_used[:n]
         _mdbc_walls(particles.pos, particles.vel, particles.rho, particles.mass, particles.kind, particles.ident,
                     self._walls, n_walls, cell_start, origin, inv_cell, nx, n1, self.kern, self.ghosts.node,
                     self.ghosts.normal, self.rho0, self.slip, self.det_min, self.n_shepard_min, self.method_used)
