@@ -344,3 +344,64 @@ def test_dumping_a_coupled_case_writes_its_network_beside_it_and_never_overwrite
         dump_builtin_case("street-surcharge", str(other / "my-street.toml"))
     assert sorted(p.name for p in other.iterdir()) == ["street-surcharge.inp"]
     assert (other / "street-surcharge.inp").read_text() == "my own network\n"
+
+
+# ---------------------------------------------------------------------------------------------- 3D
+def _street_3d(t_end=1.0, dx=0.02):
+    """A closed street 0.6 × 0.3 m with 0.08 m of water (3D): a plate bed with two circular manholes
+    (radius 0.06 m at x = 0.1 and 0.5 m), disk openings under them, fed and drained by steady_exchange.inp."""
+    holes = (0.1, 0.5)
+    return {
+        "case": {"name": "coupled-street-3d"},
+        "domain": {"min": [-0.1, -0.1, -0.15], "max": [0.7, 0.4, 0.4]},
+        "particles": {"dx": dx},
+        "physics": {"alpha": 0.02, "c0": 15.0, "density_diffusion": "fourtakas"},
+        "time": {"t_end": t_end, "output_interval": 0.5},
+        "fluid": [{"shape": "box", "min": [0.0, 0.0, 0.0], "max": [0.6, 0.3, 0.08]}],
+        "wall": [{"shape": "plate", "min": [0.0, 0.0], "max": [0.6, 0.3], "z": 0.0,
+                  "openings": [{"center": [x, 0.15], "radius": 0.06} for x in holes]},
+                 {"shape": "box", "min": [0.0, 0.0, 0.0], "max": [0.6, 0.3, 0.3], "floor": False}],
+        "open_boundary": [{"name": f"opening{k}", "kind": "manhole", "center": [x, 0.15, 0.0], "radius": 0.06,
+                           "normal": [0.0, 0.0, 1.0]} for k, x in enumerate(holes)],
+        "output": {"vtk": False},
+        "coupling": {"manhole": [
+            {"node": "H", "opening": "opening0", "area": 0.005, "perimeter": 0.25, "crest": 0.0, "rim": 0.0},
+            {"node": "D1", "opening": "opening1", "area": 0.02, "perimeter": 0.05, "crest": 0.0}]},
+    }
+
+
+def test_a_3d_street_exchanges_through_two_circular_manholes_with_both_books_closed(tmp_path):
+    """The coupling in 3D: discharges in m³/s through disk openings (no street width), the level averaged
+    over each disk's buffer columns. The sewer feeds the street through H and takes water back through D1;
+    the street's mass changes by exactly the net exchange, and SWMM books the same volumes within 0.1 %."""
+    case = _write_case(tmp_path, _street_3d(), "steady_exchange.inp")
+    summary, run_dir = run_case(case, out=tmp_path / "run", **QUIET)
+    c = summary["coupling"]
+    up, down = c["nodes"]["H"], c["nodes"]["D1"]
+    assert up["volume_to_street_m3"] > 1e-4 and up["volume_to_sewer_m3"] == 0.0
+    assert down["volume_to_sewer_m3"] > 1e-4 and down["volume_to_street_m3"] == 0.0
+    net = sum(e["volume_to_street_m3"] - e["volume_to_sewer_m3"] for e in c["nodes"].values())
+    assert (summary["mass_final_kg"] - summary["mass_initial_kg"]) / 1000.0 == pytest.approx(net, rel=1e-9, abs=1e-12)
+    for e in (up, down):
+        assert e["books_difference_pct"] < 0.1
+    rows = read_exchange_csv(run_dir / "exchange.csv")
+    levels = _by_node(rows, "H", "level_surface_m")
+    assert np.all(np.abs(levels - 0.08) < 0.03)  # the street's level over the disk, 8 cm to start
+
+
+def test_a_3d_coupled_manhole_refuses_a_street_width_and_an_opening_that_does_not_face_up():
+    def problems(cfg):
+        cfg["coupling"]["swmm"] = "steady_exchange.inp"  # the file itself is checked when a run opens it
+        with pytest.raises(CaseConfigError) as err:
+            validate_config(cfg)
+        return err.value.problems
+
+    cfg = _street_3d()
+    cfg["coupling"]["manhole"][0]["street_width"] = 1.0
+    assert any(p == "coupling.manhole[0].street_width" and "3D" in m for p, m in problems(cfg))
+    cfg = _street_3d()
+    cfg["open_boundary"][1]["normal"] = [1.0, 0.0, 0.0]
+    assert any(p == "coupling.manhole[1].opening" and "facing up" in m for p, m in problems(cfg))
+    flat = _steady_case()
+    del flat["coupling"]["manhole"][1]["street_width"]
+    assert any(p == "coupling.manhole[1].street_width" and "required in 2D" in m for p, m in problems(flat))

@@ -232,9 +232,13 @@ def resolve_zone(cfg: CaseConfig, i: int, B: float, wave_speed: float = 0.0) -> 
     origin, tangent, normal, length, layers, width = zone_geometry(cfg, i)
     shape, t2, half_a, half_b = zone_plane(cfg, i)
     rows = o.velocity_rows()
-    if shape != SHAPE_SEGMENT and isinstance(o.velocity, VelocityFlowRate):  # 3D: the lattice's own area
-        columns = len(buffer_positions(cfg, i)) // layers
-        rows = [[0.0, *(c * o.measure / (columns * cfg.particles.dx**2) for c in rows[0][1:])]]
+    columns = None
+    if shape != SHAPE_SEGMENT:  # 3D: the buffer's columns, one lattice layer moved up onto the plane
+        dx = cfg.particles.dx
+        columns = geo.plane_lattice(origin, tangent, t2, normal, half_a, half_b, shape == SHAPE_DISK, dx, 1)
+        columns = columns + 0.5 * dx * np.asarray(normal, float)
+        if isinstance(o.velocity, VelocityFlowRate):  # the speed that carries q over the lattice's own area
+            rows = [[0.0, *(c * o.measure / (len(columns) * dx**2) for c in rows[0][1:])]]
     if rows is None:
         vmode, table = VELOCITY_EXTRAPOLATED, np.zeros((1, 1 + dim))
     else:
@@ -258,7 +262,7 @@ def resolve_zone(cfg: CaseConfig, i: int, B: float, wave_speed: float = 0.0) -> 
                             velocity_mode=vmode, velocity_table=table, density_mode=dmode,
                             density_value=float(value), water_level=level,
                             feedback_speed=float(wave_speed) if feedback else 0.0, kind=o.kind,
-                            shape=shape, tangent2=t2, half_a=half_a, half_b=half_b)
+                            shape=shape, tangent2=t2, half_a=half_a, half_b=half_b, columns=columns)
 
 
 def _check(cfg: CaseConfig, fluids: list[np.ndarray], walls: list[np.ndarray],

@@ -689,7 +689,7 @@ class OpenBoundary(_Model):
             raise CaseConfigError(problems)
         self.normal = [c / ln for c in self.normal]
         if self.velocity is None and self.kind == "manhole":  # closed until set (or coupled)
-            self.velocity = VelocityImposed(mode="imposed", value=[0.0] * len(self.start))
+            self.velocity = VelocityImposed(mode="imposed", value=[0.0] * len(self.normal))
         if self.velocity is None:
             self.velocity = VelocityExtrapolated(mode="extrapolated")
         if self.density is None:
@@ -758,9 +758,11 @@ class CouplingManhole(_Model):
     rim: float | None = Field(None, description="Elevation in SWMM's datum that lies at the crest, in m (default: "
                               "the node's invert + maximum depth, its rim; give it for an outfall, whose SWMM depth "
                               "is its link's).")
-    street_width: float = Field(gt=0, description="Out-of-plane width of the street in m (required, > 0): the 2D "
-                                "section is one metre of a street this wide, so a discharge Q [m³/s] is Q / "
-                                "street_width per metre of the section, spread uniformly over the opening.")
+    street_width: float | None = Field(None, gt=0, description="Out-of-plane width of the street in m (required in "
+                                       "2D, > 0; not in 3D, where the opening is a disk or rectangle and Q is in "
+                                       "m³/s): the 2D section is one metre of a street this wide, so a discharge Q "
+                                       "[m³/s] is Q / street_width per metre of the section, spread uniformly over "
+                                       "the opening.")
     orifice: float = Field(0.167, gt=0, description="Orifice coefficient C_o (default 0.167, Rubinato et al. "
                            "2017, Table 3).")
     free_weir: float = Field(0.54, gt=0, description="Free-weir coefficient C_w (default 0.54).")
@@ -1031,8 +1033,6 @@ def _coupling_problems(cfg: CaseConfig) -> list[tuple[str, str]]:
     if c is None:
         return []
     out = []
-    if cfg.dim != 2:
-        out.append(("coupling", "the sewer coupling needs a 2D domain (its discharge is spread over street_width)"))
     zones = {o.name: o for o in cfg.open_boundary}
     used: dict[str, int] = {}
     nodes: dict[str, int] = {}
@@ -1048,6 +1048,15 @@ def _coupling_problems(cfg: CaseConfig) -> list[tuple[str, str]]:
                         'kind = "manhole"'))
         elif m.opening in used:
             out.append((f"{p}.opening", f"{m.opening!r} is already the opening of coupling.manhole[{used[m.opening]}]"))
+        elif cfg.dim == 3 and not (len(o.normal) == 3 and abs(o.normal[0]) + abs(o.normal[1]) <= 1e-6 * abs(o.normal[2])
+                                   and o.normal[2] > 0.0):
+            out.append((f"{p}.opening", f"open boundary {m.opening!r} must lie in the street bed, facing up "
+                        "(normal = [0, 0, 1]): the street level is sampled over it"))
+        if cfg.dim == 2 and m.street_width is None:
+            out.append((f"{p}.street_width", "required in 2D: the out-of-plane width of the street that turns the "
+                        "section's discharge per metre into m³/s"))
+        elif cfg.dim == 3 and m.street_width is not None:
+            out.append((f"{p}.street_width", "a 3D opening's discharge is in m³/s already: leave street_width out"))
         used.setdefault(m.opening, k)
         if m.node in nodes:
             out.append((f"{p}.node", f"SWMM node {m.node!r} is already coupled by coupling.manhole[{nodes[m.node]}]"))

@@ -6,7 +6,8 @@ and t_k = k Δ on floodsph's clock (SWMM's clock is ``spinup`` ahead):
 1. at t_k: sewer head H1 (SWMM's, moved into floodsph's frame by the rim ↔ crest offset), street
    level H2 over each opening (the free surface averaged over it), the law's Q (physics.manhole),
    relaxed and capped (:class:`~floodsph.physics.manhole.ExchangeLimiter`); the opening's buffer
-   then moves at v = Q / (street_width · opening length) along its normal (> 0 up) until t_{k+1};
+   then moves at v = Q / (the opening's flow area) along its normal (> 0 up) until t_{k+1} (2D: the
+   street width times the opening's length; 3D: the area the buffer's columns carry, N·dx²);
 2. floodsph steps to exactly t_{k+1} (the time loop caps its step there);
 3. the volume that actually crossed each opening over the interval (the zone's mass counters:
    particles are whole, so it differs from Q Δ by a fraction of a particle layer) is SWMM's
@@ -54,8 +55,11 @@ EXCHANGE_COLUMNS = ("time_s", "node", "head_sewer_m", "level_surface_m", "discha
 @dataclass(frozen=True)
 class Manhole:
     """A resolved [[coupling.manhole]]: SWMM ``node``, the open-boundary ``zone`` index of its opening,
-    area A [m²], perimeter w [m], crest Z [m, floodsph's frame], ``street_width`` W [m], the
-    opening's ``stations`` (x [m] where the level is sampled) and ``length`` [m], and its law."""
+    area A [m²], perimeter w [m], crest Z [m, floodsph's frame], the opening's ``stations`` (where the
+    level is sampled: x [m] in 2D, (x, y) [m] in 3D), ``flow_area`` [m²] (the area its discharge crosses:
+    street width × opening length in 2D, N·dx² of its buffer columns in 3D), ``volume_scale`` (m³ of
+    the street per m³ of the zone's mass book: the street width in 2D, whose books are per metre; 1 in
+    3D), and its law."""
 
     node: str
     zone: int
@@ -63,9 +67,9 @@ class Manhole:
     area: float
     perimeter: float
     crest: float
-    street_width: float
     stations: np.ndarray
-    length: float
+    flow_area: float
+    volume_scale: float
     law: ExchangeLaw
 
 
@@ -75,16 +79,22 @@ def resolve_manholes(cfg, zones, dx: float) -> list[Manhole]:
     out = []
     for m in cfg.coupling.manhole:
         z = by_name[m.opening]
-        ends = np.array([z.origin, z.origin + z.length * z.tangent])
-        n_st = max(1, int(round(z.length / dx)))
-        frac = (np.arange(n_st) + 0.5) / n_st
-        stations = ends[0, 0] + frac * (ends[1, 0] - ends[0, 0])
-        crest = float(m.crest) if m.crest is not None else float(ends[:, -1].mean())
+        if z.columns is not None:  # 3D: a horizontal opening, its level over its buffer's columns
+            stations, flow_area, volume_scale = z.columns[:, :2].copy(), len(z.columns) * dx**2, 1.0
+            level = float(z.origin[-1])
+        else:
+            ends = np.array([z.origin, z.origin + z.length * z.tangent])
+            n_st = max(1, int(round(z.length / dx)))
+            frac = (np.arange(n_st) + 0.5) / n_st
+            stations = ends[0, 0] + frac * (ends[1, 0] - ends[0, 0])
+            flow_area, volume_scale = float(m.street_width) * float(z.length), float(m.street_width)
+            level = float(ends[:, -1].mean())
+        crest = float(m.crest) if m.crest is not None else level
         law = ExchangeLaw(orifice=m.orifice, free_weir=m.free_weir, submerged_weir=m.submerged_weir,
                           transition_head_m=m.transition_head, g=float(np.linalg.norm(cfg.physics.gravity)))
         out.append(Manhole(node=m.node, zone=z.index, opening=z.name, area=m.opening_area,
-                           perimeter=m.opening_perimeter, crest=crest, street_width=float(m.street_width),
-                           stations=stations, length=float(z.length), law=law))
+                           perimeter=m.opening_perimeter, crest=crest, stations=stations, flow_area=flow_area,
+                           volume_scale=volume_scale, law=law))
     return out
 
 
@@ -269,8 +279,8 @@ class SewerCoupler:
         masses = self._zone_masses(sim)
         d_in, d_out = (masses - self._mass).T
         self._mass = masses
-        width = np.array([m.street_width for m in self.manholes])
-        q = (d_in - d_out) / self.rho0 * width / self.step_s  # m³/s into the street over the interval
+        scale = np.array([m.volume_scale for m in self.manholes])
+        q = (d_in - d_out) / self.rho0 * scale / self.step_s  # m³/s into the street over the interval
         q_sewer = self._sewer_discharge(q, self.q_target)
         self.network.set_exchange(q_sewer)
         self._swmm_step()
@@ -311,7 +321,7 @@ class SewerCoupler:
 
     def _track(self, q_target, q_exchanged) -> None:
         """Add an interval's shortfall (law's − exchanged volume [m³]) to the running one, bounded."""
-        layer = np.array([self.dx * m.length * m.street_width for m in self.manholes])
+        layer = np.array([self.dx * m.flow_area for m in self.manholes])
         self.shortfall_m3 = np.clip(self.shortfall_m3 + (q_target - q_exchanged) * self.step_s,
                                     -TRACKING_LAYERS * layer, TRACKING_LAYERS * layer)
 
@@ -338,7 +348,7 @@ class SewerCoupler:
         kind = p.kind[:n]
         out = np.empty(len(self.manholes))
         for k, m in enumerate(self.manholes):
-            eta = free_surface_profile(p.pos[:n], p.mass[:n], p.rho[:n], kind, self.h, 2, m.stations,
+            eta = free_surface_profile(p.pos[:n], p.mass[:n], p.rho[:n], kind, self.h, p.dim, m.stations,
                                        m.crest - 3.0 * self.h, self.z_range[1], 0.25 * self.dx, self.threshold)
             eta = eta[np.isfinite(eta)]
             out[k] = max(float(eta.mean()), m.crest) if eta.size else m.crest
@@ -355,12 +365,11 @@ class SewerCoupler:
         for k, m in enumerate(self.manholes):
             q, regime = exchange(heads[k], levels[k], m.crest, m.area, m.perimeter, m.law)
             q_law[k], self.regime[k] = float(q), int(regime)
-        street_volume = np.array([(lv - z) * m.length * m.street_width
-                                  for lv, z, m in zip(levels, crest, self.manholes)])
+        street_volume = np.array([(lv - z) * m.flow_area for lv, z, m in zip(levels, crest, self.manholes)])
         self.q_target = self.limiter.limit(q_law, self.q_target, self.step_s, node_volume, node_inflow, street_volume)
         q_drive = self.imposed_discharge(self.q_target)
         for k, m in enumerate(self.manholes):
-            sim.open_bc.set_normal_speed(m.zone, q_drive[k] / (m.street_width * m.length))
+            sim.open_bc.set_normal_speed(m.zone, q_drive[k] / m.flow_area)
         return heads, levels
 
     def summary(self, loop_time_s: float = 0.0, steps: int = 0) -> dict:

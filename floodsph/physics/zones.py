@@ -67,6 +67,8 @@ class OpenBoundaryZone:
     tangent2: np.ndarray | None = None  #: 3D: the second in-plane axis (None in 2D)
     half_a: float = 0.0  #: 3D: the disk's radius, or the rectangle's half-size along tangent [m]
     half_b: float = 0.0  #: 3D: the rectangle's half-size along tangent2 [m]
+    #: 3D: (N, 3) centres of the buffer's columns on the opening's plane [m]; N·dx² is the area its flow carries
+    columns: np.ndarray | None = None
 
     def velocity_at(self, t: float) -> np.ndarray:
         """Imposed velocity [m/s] at time t (zero vector if the velocity is extrapolated)."""
