@@ -121,6 +121,7 @@ class GaugeRecorder:
         names = [g.name for g in self.gauges]
         if len(set(names)) != len(names):
             raise ValueError(f"gauge names must be unique, got {names}")
+        self._unwritten = False  #: rows sampled since the CSVs were last written
         self.surface = [g for g in self.gauges if g.kind == "surface"]
         self.point = [g for g in self.gauges if g.kind == "point"]
         if self.gauges:
@@ -167,17 +168,19 @@ class GaugeRecorder:
             if g.rows and g.rows[-1][0] >= time:
                 g.rows = [r for r in g.rows if r[0] < time]
             g.rows.append(out[g.name])
+        self._unwritten = True
         if write:
             self.flush()
         return out
 
     def flush(self) -> None:
-        """Rewrite every gauge CSV (atomically) with the rows sampled so far."""
-        if not self.gauges:
+        """Rewrite every gauge CSV (atomically) with the rows sampled so far, if any is not written yet."""
+        if not self.gauges or not self._unwritten:
             return
         with recorded(self.manifest, *(self.path(g.name) for g in self.gauges)):
             for g in self.gauges:
                 self._write(g)
+        self._unwritten = False
 
     def _write(self, g: _Gauge) -> None:
         lines = [g.comment, ",".join(g.columns)] + [",".join(_fmt(v) for v in r) for r in g.rows]
