@@ -12,6 +12,7 @@ import numpy as np
 from .budget import memory_per_particle
 from .case.build import build_case
 from .config.load import load_case_config
+from .particles import KIND_FLUID
 from .simulation import Simulation
 
 BENCH_CASE = "dambreak-dry"
@@ -51,9 +52,10 @@ def run_bench(particles: int = 20000, steps: int = 200, overrides=(), pair_loop:
     _step(sim)  # JIT compile or cache load
     warmup_s = time.perf_counter() - t0
     t0 = time.perf_counter()
-    particle_steps = 0
+    particle_steps = fluid_steps = 0
     for _ in range(steps):
         particle_steps += sim.particles.n
+        fluid_steps += sim.particles.count(KIND_FLUID)
         _step(sim)
     wall = time.perf_counter() - t0
     pss = particle_steps / wall
@@ -66,6 +68,10 @@ def run_bench(particles: int = 20000, steps: int = 200, overrides=(), pair_loop:
         "wall_time_s": wall,
         "particle_steps_per_s": pss,
         "force_evaluations_per_s": 2.0 * pss,  # the symplectic scheme evaluates forces twice per step
+        # the mix of fluid and wall particles changes with dx (walls ~ dx^(1-dim), fluid ~ dx^-dim) and a
+        # wall particle costs less: the fluid throughput compares sizes at an equal footing
+        "fluid_fraction": fluid_steps / particle_steps,
+        "fluid_particle_steps_per_s": fluid_steps / wall,
         "threads": numba.get_num_threads(),
         "warmup_s": warmup_s,
         "density_diffusion": case.constants.density_diffusion,

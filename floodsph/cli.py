@@ -210,6 +210,8 @@ def _cmd_bench(args) -> int:
     print(f"wall time              {result['wall_time_s']:.3f} s  (JIT warm-up {result['warmup_s']:.1f} s)")
     print(f"particle-steps/s       {result['particle_steps_per_s'] / 1e6:.3f} M")
     print(f"force evaluations/s    {result['force_evaluations_per_s'] / 1e6:.3f} M")
+    print(f"fluid particle-steps/s {result['fluid_particle_steps_per_s'] / 1e6:.3f} M  "
+          f"(fluid {100 * result['fluid_fraction']:.0f} % of the particles)")
     print(f"threads                {result['threads']}")
     print(f"density diffusion      {result['density_diffusion']}")
     print(f"pair loop              {result['pair_loop']}")

@@ -295,6 +295,13 @@ def test_bench_writes_a_json_with_every_key_and_the_requested_size(tmp_path, cap
     assert result["wall_time_s"] > 0 and result["particle_steps_per_s"] > 0
     assert result["force_evaluations_per_s"] == pytest.approx(2 * result["particle_steps_per_s"])
     assert result["threads"] >= 1
+    from floodsph.bench import scaled_case
+    from floodsph.particles import KIND_FLUID
+
+    p = scaled_case(3000).particles  # the dry dam break has no open boundary: the mix stays as built
+    assert result["fluid_fraction"] == pytest.approx(p.count(KIND_FLUID) / p.n)
+    assert result["fluid_particle_steps_per_s"] == pytest.approx(result["fluid_fraction"]
+                                                                 * result["particle_steps_per_s"])
 
 
 def test_unstable_run_exits_3_and_keeps_frames(tmp_path):
