@@ -68,7 +68,7 @@ def _rint(x: float) -> float:
 
 def particle_estimate(cfg: CaseConfig) -> tuple[float, float, float]:
     """(fluid, wall, buffer) particle counts of ``build_case(cfg)`` from the geometry alone: boxes by
-    the builder's count (exact fill or lattice), polygons by shoelace area / dx², box walls by their band minus openings, segment
+    the builder's count (exact fill or lattice), polygons by shoelace area / dx² (× width / dx when swept), box walls by their band minus openings, segment
     walls and open-boundary buffers by length/dx × layers (walls shared by two entries counted twice)."""
     from floodsph.case.geometry import exact_box_counts
     from floodsph.config.schema import FluidBox, FluidCylinder, WallBlock, WallBox, WallCylinder, WallPlate
@@ -82,8 +82,8 @@ def particle_estimate(cfg: CaseConfig) -> tuple[float, float, float]:
             fluid += math.prod(max(_rint((b - a) / dx), 0.0) for a, b in zip(f.min, f.max))
         elif isinstance(f, FluidCylinder):
             fluid += math.pi * f.radius**2 * (f.z_max - f.z_min) / dx**3
-        else:
-            fluid += abs(f.area()) / dx**dim
+        else:  # a polygon, swept along y in 3D
+            fluid += abs(f.area()) * ((f.y[1] - f.y[0]) / dx if f.y is not None else 1.0) / dx**2
     wall = 0.0
     for j, w in enumerate(cfg.wall):
         layers = cfg.wall_layers(j)

@@ -377,3 +377,36 @@ def test_a_2d_dam_break_against_a_block_keeps_every_particle_out_of_it_with_mdbc
     inside = (f[:, 0] > 0.6) & (f[:, 0] < 0.7) & (f[:, 1] < 0.1)
     assert not inside.any() and f[:, 0].max() > 0.7  # the wave went over it, not through it
     assert sim.stats.status == "completed"
+
+
+def test_an_extruded_polygon_fills_its_prism_on_the_lattice_and_needs_y_in_3d_only():
+    """A sloping reservoir (a trapezium in x–z) swept across a 0.3 m street: every particle inside the prism,
+    the count within 3 % of area × width / dx³ (and of the budget's estimate), the hydrostatic density
+    from the prism's top."""
+    dx = 0.02
+    wedge = {"shape": "polygon", "vertices": [[0.0, 0.0], [0.6, 0.0], [0.6, 0.1], [0.0, 0.3]], "y": [0.0, 0.3]}
+    cfg = validate_config({
+        "case": {"name": "wedge"}, "domain": {"min": [-0.1, -0.1, -0.1], "max": [1.1, 0.4, 0.5]},
+        "particles": {"dx": dx}, "time": {"t_end": 0.01, "output_interval": 0.01},
+        "fluid": [wedge], "wall": [{"shape": "box", "min": [0.0, 0.0, 0.0], "max": [1.0, 0.3, 0.4]}]})
+    assert cfg.dim == 3 and cfg.fluid[0].bounds() == ([0.0, 0.0, 0.0], [0.6, 0.3, 0.3])
+    case = build_case(cfg)
+    p = case.particles
+    f = p.kind[:p.n] == KIND_FLUID
+    pos = p.pos[:p.n][f]
+    x, y, z = pos.T
+    assert np.all((y > 0) & (y < 0.3) & (x > 0) & (x < 0.6) & (z > 0) & (z < 0.3 - x / 3 + 1e-9))
+    expected = 0.5 * (0.3 + 0.1) * 0.6 * 0.3 / dx**3
+    assert len(pos) == pytest.approx(expected, rel=0.03)
+    assert estimate_budget(cfg).particles == pytest.approx(p.n, rel=0.10)
+    assert len(np.unique(np.round(y, 9))) == round(0.3 / dx)  # whole lattice layers across the street
+    lowest = np.argmin(z)
+    assert p.rho[:p.n][f][lowest] > 1000.0  # hydrostatic below the prism's top (0.3 m)
+    base = {"case": {"name": "w"}, "particles": {"dx": dx}, "time": {"t_end": 0.01, "output_interval": 0.01}}
+    with pytest.raises(CaseConfigError) as err:
+        validate_config({**base, "domain": {"min": [-0.1, -0.1, -0.1], "max": [1.1, 0.4, 0.5]},
+                         "fluid": [{k: v for k, v in wedge.items() if k != "y"}]})
+    assert any(q == "fluid[0].y" and "swept along y" in m for q, m in err.value.problems)
+    with pytest.raises(CaseConfigError) as err:
+        validate_config({**base, "domain": {"min": [-0.1, -0.1], "max": [1.1, 0.5]}, "fluid": [wedge]})
+    assert any(q == "fluid[0].y" and "leave y out" in m for q, m in err.value.problems)

@@ -92,6 +92,8 @@ def fluid_positions(cfg: CaseConfig, i: int) -> np.ndarray:
         return geo.box_lattice(f.min, f.max, dx)
     if isinstance(f, FluidCylinder):
         return geo.cylinder_fill(f.center, f.radius, f.z_min, f.z_max, dx)
+    if f.y is not None:  # 3D: swept along y
+        return geo.extruded_polygon_fill(f.vertices, f.y, cfg.domain.min, dx)
     return geo.polygon_fill(f.vertices, cfg.domain.min, dx)
 
 
@@ -153,6 +155,9 @@ def _in_region(cfg: CaseConfig, i: int, pos: np.ndarray) -> np.ndarray:
         return geo.inside_box(pos, f.min, f.max, -geo.TOL * cfg.particles.dx)
     if isinstance(f, FluidCylinder):
         return geo.in_cylinder(pos, f.center, f.radius, f.z_min, f.z_max, geo.TOL * cfg.particles.dx)
+    if f.y is not None:
+        tol = geo.TOL * cfg.particles.dx
+        return geo.in_polygon(pos[:, [0, 2]], f.vertices) & (pos[:, 1] > f.y[0] + tol) & (pos[:, 1] < f.y[1] - tol)
     return geo.in_polygon(pos, f.vertices)
 
 

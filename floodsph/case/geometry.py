@@ -50,6 +50,23 @@ def polygon_fill(vertices, origin, dx: float) -> np.ndarray:
     return pts[MplPath(v).contains_points(pts)]
 
 
+def extruded_polygon_fill(vertices, y_range, origin, dx: float) -> np.ndarray:
+    """Points of the global lattice origin + (i + ½)·dx (3D) inside the polygon ``vertices`` [[x, z], …]
+    swept along y over ``y_range`` = [y_min, y_max] [m]."""
+    origin = np.asarray(origin, float)
+    xz = polygon_fill(vertices, origin[[0, 2]], dx)
+    j0 = int(np.floor((y_range[0] - origin[1]) / dx - 0.5))
+    j1 = int(np.ceil((y_range[1] - origin[1]) / dx))
+    ys = origin[1] + (np.arange(j0, j1 + 1) + 0.5) * dx
+    tol = TOL * dx
+    ys = ys[(ys > y_range[0] + tol) & (ys < y_range[1] - tol)]
+    out = np.empty((len(xz) * len(ys), 3))
+    out[:, 0] = np.repeat(xz[:, 0], len(ys))
+    out[:, 1] = np.tile(ys, len(xz))
+    out[:, 2] = np.repeat(xz[:, 1], len(ys))
+    return out
+
+
 def box_wall(lo, hi, dx: float, layers: int, open_top: bool = True, floor: bool = True) -> np.ndarray:
     """Wall particles [m] in a band of ``layers`` around the tank interior [lo, hi], corners filled.
 

@@ -199,10 +199,13 @@ class FluidBox(_Fluid):
 
 
 class FluidPolygon(_Fluid):
-    """[[fluid]] shape = "polygon": water inside a closed polygon (2D)."""
+    """[[fluid]] shape = "polygon": water inside a closed polygon in the x–z plane (2D), or that polygon
+    swept along y over ``y`` (3D: an extruded polygon, e.g. a sloping reservoir across a street)."""
 
     shape: Literal["polygon"] = Field(description='"polygon".')
     vertices: list[list[float]] = Field(min_length=3, description="Vertices [[x, z], ...] in m (>= 3, non-zero area).")
+    y: Vec2 | None = Field(None, description="3D: the extent [y_min, y_max] in m the polygon is swept along "
+                           "(required in 3D, y_max > y_min; not in 2D).")
 
     @model_validator(mode="after")
     def _poly(self) -> "FluidPolygon":
@@ -211,6 +214,8 @@ class FluidPolygon(_Fluid):
                 raise CaseConfigError([(f"vertices[{i}]", f"expected 2 coordinates [x, z], got {len(v)}")])
         if abs(self.area()) < 1e-14:
             raise CaseConfigError([("vertices", "the polygon has zero area")])
+        if self.y is not None and not self.y[1] > self.y[0]:
+            raise CaseConfigError([("y", f"y_max = {self.y[1]:g} must be greater than y_min = {self.y[0]:g}")])
         return self
 
     def area(self) -> float:
@@ -219,9 +224,13 @@ class FluidPolygon(_Fluid):
         return 0.5 * sum(v[i][0] * v[i - 1][1] - v[i - 1][0] * v[i][1] for i in range(len(v)))
 
     def bounds(self) -> tuple[list[float], list[float]]:
-        """Bounding box (lower, upper corner) in m."""
-        return [min(p[0] for p in self.vertices), min(p[1] for p in self.vertices)], [
-            max(p[0] for p in self.vertices), max(p[1] for p in self.vertices)]
+        """Bounding box (lower, upper corner) in m (three components when swept along y)."""
+        lo = [min(p[0] for p in self.vertices), min(p[1] for p in self.vertices)]
+        hi = [max(p[0] for p in self.vertices), max(p[1] for p in self.vertices)]
+        if self.y is not None:
+            lo.insert(1, self.y[0])
+            hi.insert(1, self.y[1])
+        return lo, hi
 
 
 Vec2 = Annotated[list[float], Field(min_length=2, max_length=2)]  #: a horizontal point or size [x, y] (3D)
@@ -541,7 +550,7 @@ class VelocityFlowRate(_Model):
 
     @model_validator(mode="after")
     def _direction(self) -> "VelocityFlowRate":
-        ln = math.sqrt(sum(c * c for c in self.direction))
+        ln = math.hypot(*self.direction)  # no overflow to inf for a huge component
         if ln == 0:
             raise CaseConfigError([("direction", "is the zero vector: a flow rate needs a velocity direction")])
         self.direction = [c / ln for c in self.direction]
@@ -641,7 +650,7 @@ class OpenBoundary(_Model):
     @model_validator(mode="after")
     def _geometry(self) -> "OpenBoundary":
         problems = []
-        ln = math.sqrt(sum(c * c for c in self.normal))
+        ln = math.hypot(*self.normal)
         if self.center is not None:  # 3D: a planar disk or rectangle
             if self.start is not None or self.end is not None:
                 raise CaseConfigError([("center", "give a segment (start, end: 2D) or a planar opening (center with "
@@ -975,8 +984,11 @@ def _problems(cfg: CaseConfig) -> list[tuple[str, str]]:
             if d != 3:
                 out.append((p, "cylinder blocks need a 3D domain"))
                 ok = False
-        elif d != 2:
-            out.append((p, "polygon blocks need a 2D domain"))
+        elif d == 3 and f.y is None:
+            out.append((f"{p}.y", "a polygon in a 3D domain is swept along y: give y = [y_min, y_max]"))
+            ok = False
+        elif d == 2 and f.y is not None:
+            out.append((f"{p}.y", "a 2D polygon lies in the x–z plane: leave y out"))
             ok = False
         if ok and (why := _outside(*f.bounds(), dom)):
             out.append((p, f"lies outside the domain {domain_txt} ({why})"))
