@@ -155,3 +155,64 @@ def test_feedback_is_on_by_default_for_pressure_outlets_with_the_long_wave_speed
 def test_feedback_where_it_cannot_apply_is_a_load_error(velocity, density, kind):
     with pytest.raises(CaseConfigError, match="pressure_feedback.*needs an outlet with an imposed density"):
         validate_config(_tank(velocity, density, kind))
+
+
+# ----------------------------------------------------------------------------- 3D
+
+def _setup_3d(c, fluid_pressure, jitter, seed=0, n=8):
+    """The 3D twin of _setup: a jittered n × n × 12 fluid lattice above the plane z = 0, three buffer layers
+    below it (velocity (0.1, 0.05, −0.2) m/s), sorted with its cell list."""
+    rng = np.random.default_rng(seed)
+    i, j, k = np.meshgrid(np.arange(n), np.arange(n), np.arange(12), indexing="ij")
+    fluid = np.c_[(i.ravel() + 0.5) * DX, (j.ravel() + 0.5) * DX, (k.ravel() + 0.5) * DX]
+    fluid += rng.uniform(-jitter, jitter, fluid.shape) * DX
+    fluid[:, 2] = np.abs(fluid[:, 2])
+    i, j, k = np.meshgrid(np.arange(n), np.arange(n), np.arange(3), indexing="ij")
+    buffer = np.c_[(i.ravel() + 0.5) * DX, (j.ravel() + 0.5) * DX, -(k.ravel() + 0.5) * DX]
+    pos = np.vstack([fluid, buffer])
+    nf, nb = len(fluid), len(buffer)
+    kind = np.r_[np.full(nf, KIND_FLUID), np.full(nb, KIND_BUFFER)]
+    zone = np.r_[np.full(nf, -1), np.zeros(nb)]
+    rho = np.r_[_density(c, fluid_pressure(fluid)), np.full(nb, RHO0)]
+    vel = np.vstack([np.zeros((nf, 3)), np.tile([0.1, 0.05, -0.2], (nb, 1))])
+    mass = np.full(nf + nb, RHO0 * DX**3)
+    cap = nf + nb + 4
+    ps = ParticleSet.from_arrays(pos, kind, mass, rho, vel=vel, capacity=cap, zone=zone)
+    cl = CellList(CellGrid.covering(pos.min(axis=0), pos.max(axis=0), 2 * H3 * 1.02), cap)
+    cl.sort(ps, ParticleSet.empty(3, cap))
+    return ps, cl
+
+
+H3 = 1.5 * DX
+
+
+def _zone_3d(rho_mode, density_value=RHO0, water_level=0.0, n=8):
+    half = 0.5 * n * DX
+    return OpenBoundaryZone(
+        index=0, name="drain", is_inlet=False, origin=np.array([half, half, 0.0]), tangent=np.array([1.0, 0.0, 0.0]),
+        normal=np.array([0.0, 0.0, 1.0]), length=0.0, layers=3, width=3 * DX, tracer=0,
+        velocity_mode=VELOCITY_EXTRAPOLATED, velocity_table=np.zeros((1, 4)), density_mode=rho_mode,
+        density_value=density_value, water_level=water_level, feedback_speed=C_REF, shape=2,
+        tangent2=np.array([0.0, 1.0, 0.0]), half_a=half, half_b=half)
+
+
+@pytest.mark.parametrize("jitter", [0.0, 0.3])
+def test_3d_outlet_feedback_is_zero_at_the_imposed_pressure_and_exact_for_a_higher_water_level(jitter):
+    """The 3D ghost-node pass: fluid hydrostatic with 1500 Pa on the outlet's plane and the outlet imposing
+    1500 Pa leaves every buffer velocity alone; a hydrostatic outlet below z_s = 0.1 m under fluid hydrostatic
+    to z_s + 0.02 m drains ρ0 g 0.02 m / (ρ0 c_ref) = 0.1962 m/s faster along −n, for any arrangement."""
+    c = PhysicsConstants(3, DX, H3, RHO0, 7.0, C0, 0.02, (0.0, 0.0, -9.81))
+    p_line = 1500.0
+    fb = OutflowFeedback(kernel_tuple(3, H3), c)
+    ps, cl = _setup_3d(c, lambda x: p_line - RHO0 * 9.81 * x[:, 2], jitter)
+    correction = fb.apply(ps, cl, pack_zones([_zone_3d(DENSITY_IMPOSED, density_value=_density(c, p_line))], 3))
+    buf = ps.kind[: ps.n] == KIND_BUFFER
+    assert fb.valid[: ps.n].sum() == 192  # every buffer particle's ghost node lies in the fluid
+    assert abs(correction[0]) < 1e-9
+    np.testing.assert_allclose(ps.vel[: ps.n][buf], np.tile([0.1, 0.05, -0.2], (192, 1)), atol=1e-9)
+    ps, cl = _setup_3d(c, lambda x: RHO0 * 9.81 * (0.12 - x[:, 2]), jitter, seed=2)
+    correction = fb.apply(ps, cl, pack_zones([_zone_3d(DENSITY_HYDROSTATIC, water_level=0.1)], 3))
+    buf = ps.kind[: ps.n] == KIND_BUFFER  # this set's own sort order
+    du = RHO0 * 9.81 * 0.02 / (RHO0 * C_REF)
+    assert correction[0] == pytest.approx(du, rel=1e-9)
+    np.testing.assert_allclose(ps.vel[: ps.n][buf], np.tile([0.1, 0.05, -0.2 - du], (192, 1)), rtol=0, atol=1e-9)

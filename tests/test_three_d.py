@@ -249,14 +249,12 @@ def test_a_3d_disk_inlet_under_a_plate_opening_delivers_rho_q_t():
 
 
 @pytest.mark.parametrize("zone, field, words", [
-    ({"kind": "outlet", "velocity": {"mode": "extrapolated", "pressure_feedback": True},
-      "density": {"mode": "imposed"}}, "open_boundary[0].velocity.pressure_feedback", "2D only"),
     ({"radius": None, "half_sizes": None}, "open_boundary[0].radius", "exactly one of radius"),
     ({"start": [0.15, 0.2, 0.0]}, "open_boundary[0].center", "not both"),
     ({"center": None, "radius": None, "start": [0.15, 0.2, 0.0], "end": [0.25, 0.2, 0.0]},
      "open_boundary[0].center", "planar opening"),
 ])
-def test_a_3d_open_boundary_is_a_planar_opening_without_the_2d_pressure_feedback(zone, field, words):
+def test_a_3d_open_boundary_is_a_planar_opening_refused_on_its_field(zone, field, words):
     cfg = _disk_inlet_case(**zone)
     cfg["open_boundary"][0] = {k: v for k, v in cfg["open_boundary"][0].items() if v is not None}
     with pytest.raises(CaseConfigError) as err:
@@ -410,3 +408,21 @@ def test_an_extruded_polygon_fills_its_prism_on_the_lattice_and_needs_y_in_3d_on
     with pytest.raises(CaseConfigError) as err:
         validate_config({**base, "domain": {"min": [-0.1, -0.1], "max": [1.1, 0.5]}, "fluid": [wedge]})
     assert any(q == "fluid[0].y" and "leave y out" in m for q, m in err.value.problems)
+
+
+def test_a_3d_pressure_outlet_gets_the_pressure_feedback_by_default_and_drains_towards_its_level(tmp_path):
+    """A disk outlet with an extrapolated velocity and a hydrostatic density at 0.06 m under 0.1 m of still water:
+    the feedback is on with c_ref = √(g H_max) and drains the tank (measured 1.18 kg in 0.3 s), four times what
+    the pure extrapolation lets out (0.29 kg); set at the water's own level (0.1 m) it lets nothing out."""
+    out = {}
+    for level, feedback in ((0.1, None), (0.06, None), (0.06, False)):
+        velocity = {"mode": "extrapolated"} if feedback is None else {"mode": "extrapolated", "pressure_feedback": False}
+        cfg = _disk_inlet_case(kind="outlet", velocity=velocity, density={"mode": "hydrostatic", "water_level": level})
+        cfg["time"] = {"t_end": 0.3, "output_interval": 0.3}
+        case = build_case(validate_config(cfg))
+        assert case.zones[0].feedback_speed == (pytest.approx(math.sqrt(9.81 * 0.1)) if feedback is None else 0.0)
+        sim = Simulation(case)
+        sim.run()
+        out[level, feedback] = sim.mass_out_kg
+    assert out[0.06, None] > 2.0 * out[0.06, False] > 0.0
+    assert out[0.1, None] < 0.1 * out[0.06, None]

@@ -261,7 +261,7 @@ def resolve_zone(cfg: CaseConfig, i: int, B: float, wave_speed: float = 0.0) -> 
     else:
         dmode = DENSITY_EXTRAPOLATED
     feedback = (o.kind == "outlet" and vmode == VELOCITY_EXTRAPOLATED and dmode != DENSITY_EXTRAPOLATED
-                and getattr(o.velocity, "pressure_feedback", None) is not False and dim == 2)  # 2D only
+                and getattr(o.velocity, "pressure_feedback", None) is not False)
     return OpenBoundaryZone(index=i, name=o.name, is_inlet=o.kind != "outlet", origin=origin, tangent=tangent,
                             normal=normal, length=length, layers=layers, width=width, tracer=cfg.zone_tracer(i),
                             velocity_mode=vmode, velocity_table=table, density_mode=dmode,

@@ -1169,8 +1169,8 @@ def _open_boundary_problems(cfg: CaseConfig) -> list[tuple[str, str]]:
 
 
 def _open_boundary_problems_3d(cfg: CaseConfig, i: int, o: OpenBoundary, p: str) -> list[tuple[str, str]]:
-    """The 3D checks of open boundary ``i``: a planar opening, no pressure feedback (2D only), a buffer band
-    inside the domain, a normal into the fluid."""
+    """The 3D checks of open boundary ``i``: a planar opening, a buffer band inside the domain, a normal into
+    the fluid."""
     from floodsph.physics.zones import plane_axes
 
     out = []
@@ -1178,9 +1178,6 @@ def _open_boundary_problems_3d(cfg: CaseConfig, i: int, o: OpenBoundary, p: str)
     if o.center is None:
         return [(f"{p}.center", "a 3D open boundary is a planar opening: give center, normal and radius (a disk) "
                  "or half_sizes (a rectangle) instead of start and end")]
-    if getattr(o.velocity, "pressure_feedback", None):
-        out.append((f"{p}.velocity.pressure_feedback", "the outlet pressure feedback is 2D only for now: in 3D an "
-                    "outlet's extrapolated velocity is the pure extrapolation"))
     vel = o.velocity
     if isinstance(vel, VelocityImposed):
         comps = len(vel.value) if vel.value is not None else len(vel.table[0]) - 1

@@ -35,7 +35,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from ..nnps.cell_list import row_particles, stencil_2d
+from ..nnps.cell_list import cell_coord, neighbour_span, row_particles, stencil_2d
 from ..particles import KIND_BUFFER, KIND_FLUID
 from .eos import tait_pressure
 from .extrapolation import BufferState, ghost_node
@@ -50,7 +50,8 @@ MIN_FLUID_WEIGHT = 0.3
 @njit(cache=True)
 def ghost_pressure_excess(state, n, cells, kern, zones, rho0, b_tait, gamma, gravity, excess, valid):
     """Per buffer particle of a feedback zone: ``excess[p]`` = ΔP_p [Pa] and ``valid[p]``
-    (True where the ghost node had enough fluid). 2D; the last axis is vertical.
+    (True where the ghost node had enough fluid). 2D (3D: :func:`_ghost_pressure_excess_3d`); the last axis
+    is vertical.
 
     ``state`` a BufferState, ``cells`` the CellArrays of the sort, ``kern`` ``kernel_tuple(2, h)``,
     ``zones`` the ZoneArrays, ``gravity`` a (2,) array [m/s²]."""
@@ -59,6 +60,15 @@ def ghost_pressure_excess(state, n, cells, kern, zones, rho0, b_tait, gamma, gra
     _ghost_pressure_excess(pos, rho, mass, kind, zone, n, cell_start, origin, inv_cell, nx, n1, kern,
                            zones.origin, zones.normal, zones.feedback_speed, zones.density_mode,
                            zones.density_value, zones.water_level, rho0, b_tait, gamma, gravity, excess, valid)
+
+
+@njit(inline="always", cache=True)
+def reference_pressure(hydrostatic, rho0, g, water_level, z_j, p_line, g_n, d_j):
+    """P_ref at a fluid particle [Pa] (the module docstring): ρ0 |g| (z_s − z_j) in the hydrostatic mode,
+    else P_line + ρ0 (g·n) d_j, d_j its distance from the boundary along n [m]."""
+    if hydrostatic:
+        return rho0 * g * (water_level - z_j)
+    return p_line + rho0 * g_n * d_j
 
 
 # arrays one by one, not in tuples: see the note above rhs._particle_rates (Numba parfors and tuples)
@@ -98,13 +108,68 @@ def _ghost_pressure_excess(pos, rho, mass, kind, zone, n, cell_start, origin, in
                 if r2 >= support2:
                     continue
                 w = mass[j] / rho[j] * wendland_w(r2, inv_h, alpha_d)
-                if hydrostatic:
-                    p_ref = rho0 * g * (water_level[zp] - pos[j, 1])
-                else:
-                    d_j = (pos[j, 0] - zone_origin[zp, 0]) * nrm0 + (pos[j, 1] - zone_origin[zp, 1]) * nrm1
-                    p_ref = p_line + rho0 * g_n * d_j
+                d_j = (pos[j, 0] - zone_origin[zp, 0]) * nrm0 + (pos[j, 1] - zone_origin[zp, 1]) * nrm1
+                p_ref = reference_pressure(hydrostatic, rho0, g, water_level[zp], pos[j, 1], p_line, g_n, d_j)
                 sw += w
                 sp += w * (tait_pressure(rho[j], rho0, b_tait, gamma) - p_ref)
+        if sw < MIN_FLUID_WEIGHT:
+            continue
+        excess[p] = sp / sw
+        valid[p] = True
+
+
+@njit(parallel=True, fastmath=True, cache=True)
+def _ghost_pressure_excess_3d(pos, rho, mass, kind, zone, n, cell_start, origin, inv_cell, nx, n1, n2, kern,
+                              zone_origin, zone_normal, feedback_speed, rho_mode, density_value, water_level,
+                              rho0, b_tait, gamma, gravity, excess, valid):
+    """The 3D twin of :func:`_ghost_pressure_excess`: ghost node x_g = x_p + 2 s n through the zone's plane
+    (s = −(x_p − o)·n, ≥ 0, as the 3D buffer extrapolation), the last axis vertical."""
+    inv_h = kern[1]
+    alpha_d = kern[2]
+    support2 = 4.0 * kern[0] * kern[0]
+    g = np.sqrt(gravity[0] * gravity[0] + gravity[1] * gravity[1] + gravity[2] * gravity[2])
+    for p in prange(n):
+        excess[p] = 0.0
+        valid[p] = False
+        if kind[p] != KIND_BUFFER:
+            continue
+        zp = zone[p]
+        if feedback_speed[zp] <= 0.0:
+            continue
+        s = 0.0
+        for k in range(3):
+            s -= (pos[p, k] - zone_origin[zp, k]) * zone_normal[zp, k]
+        s = max(s, 0.0)
+        xg0 = pos[p, 0] + 2.0 * s * zone_normal[zp, 0]
+        xg1 = pos[p, 1] + 2.0 * s * zone_normal[zp, 1]
+        xg2 = pos[p, 2] + 2.0 * s * zone_normal[zp, 2]
+        lo0, hi0 = neighbour_span(cell_coord(xg0, origin[0], inv_cell, nx), nx)
+        lo1, hi1 = neighbour_span(cell_coord(xg1, origin[1], inv_cell, n1), n1)
+        lo2, hi2 = neighbour_span(cell_coord(xg2, origin[2], inv_cell, n2), n2)
+        hydrostatic = rho_mode[zp] == DENSITY_HYDROSTATIC
+        p_line = tait_pressure(density_value[zp], rho0, b_tait, gamma)
+        g_n = gravity[0] * zone_normal[zp, 0] + gravity[1] * zone_normal[zp, 1] + gravity[2] * zone_normal[zp, 2]
+        sw = 0.0
+        sp = 0.0
+        for j2 in range(lo2, hi2):
+            for j1 in range(lo1, hi1):
+                first, last = row_particles(cell_start, j1, j2, nx, n1, lo0, hi0)
+                for j in range(first, last):
+                    if kind[j] != KIND_FLUID:
+                        continue
+                    d0 = pos[j, 0] - xg0
+                    d1 = pos[j, 1] - xg1
+                    d2 = pos[j, 2] - xg2
+                    r2 = d0 * d0 + d1 * d1 + d2 * d2
+                    if r2 >= support2:
+                        continue
+                    w = mass[j] / rho[j] * wendland_w(r2, inv_h, alpha_d)
+                    d_j = ((pos[j, 0] - zone_origin[zp, 0]) * zone_normal[zp, 0]
+                           + (pos[j, 1] - zone_origin[zp, 1]) * zone_normal[zp, 1]
+                           + (pos[j, 2] - zone_origin[zp, 2]) * zone_normal[zp, 2])
+                    p_ref = reference_pressure(hydrostatic, rho0, g, water_level[zp], pos[j, 2], p_line, g_n, d_j)
+                    sw += w
+                    sp += w * (tait_pressure(rho[j], rho0, b_tait, gamma) - p_ref)
         if sw < MIN_FLUID_WEIGHT:
             continue
         excess[p] = sp / sw
@@ -147,13 +212,20 @@ class OutflowFeedback:
     def apply(self, particles, cell_list, zones) -> np.ndarray:
         """Correct the buffer velocities in place (particles sorted by ``cell_list``; ``zones`` the
         ZoneArrays of ``pack_zones``); returns the per-zone correction speeds [m/s]."""
-        if particles.dim != 2:
-            raise NotImplementedError("the outlet pressure feedback is implemented for 2D only")
         c = self.constants
         if self.excess.size < particles.capacity:
             self.excess = np.zeros(particles.capacity)
             self.valid = np.zeros(particles.capacity, dtype=np.bool_)
-        ghost_pressure_excess(BufferState.of(particles), particles.n, cell_list.as_tuple(), self.kern, zones,
-                              c.rho0, c.B, c.gamma, np.asarray(c.gravity, dtype=np.float64), self.excess, self.valid)
+        gravity = np.asarray(c.gravity, dtype=np.float64)
+        if particles.dim == 3:
+            p = particles
+            cell_start, origin, inv_cell, nx, n1, n2 = cell_list.as_tuple()
+            _ghost_pressure_excess_3d(p.pos, p.rho, p.mass, p.kind, p.zone, p.n, cell_start, origin, inv_cell, nx, n1,
+                                      n2, self.kern, zones.origin, zones.normal, zones.feedback_speed,
+                                      zones.density_mode, zones.density_value, zones.water_level, c.rho0, c.B,
+                                      c.gamma, gravity, self.excess, self.valid)
+        else:
+            ghost_pressure_excess(BufferState.of(particles), particles.n, cell_list.as_tuple(), self.kern, zones,
+                                  c.rho0, c.B, c.gamma, gravity, self.excess, self.valid)
         return apply_outflow_feedback(particles.vel, particles.kind, particles.zone, particles.n,
                                       self.excess, self.valid, zones.normal, zones.feedback_speed, c.rho0)
