@@ -72,6 +72,15 @@ def stencil_2d(x0: float, x1: float, origin, inv_cell: float, nx: int, n1: int):
 
 
 @njit(inline="always", cache=True)
+def stencil_3d(x0: float, x1: float, x2: float, origin, inv_cell: float, nx: int, n1: int, n2: int):
+    """(lo0, hi0, lo1, hi1, lo2, hi2): the cell stencil around the 3D point (x0, x1, x2) [m] — ghost nodes
+    of 3D loops."""
+    lo0, hi0, lo1, hi1 = stencil_2d(x0, x1, origin, inv_cell, nx, n1)
+    lo2, hi2 = neighbour_span(cell_coord(x2, origin[2], inv_cell, n2), n2)
+    return lo0, hi0, lo1, hi1, lo2, hi2
+
+
+@njit(inline="always", cache=True)
 def particle_stencil(pos, a: int, origin, inv_cell: float, nx: int, n1: int, n2: int):
     """(lo0, hi0, lo1, hi1, lo2, hi2): the cell stencil around particle ``a`` (2D or 3D, by the
     shape of ``pos``; lo2, hi2 = 0, 1 in 2D)."""

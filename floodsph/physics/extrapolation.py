@@ -80,7 +80,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit, prange
 
-from ..nnps.cell_list import cell_coord, neighbour_span, row_particles, stencil_2d
+from ..nnps.cell_list import row_particles, stencil_2d, stencil_3d
 from ..particles import KIND_BUFFER, KIND_FLUID
 from .kernels import wendland_f, wendland_w
 from .zones import DENSITY_EXTRAPOLATED, VELOCITY_EXTRAPOLATED
@@ -118,6 +118,19 @@ def ghost_node(pos, p, zone_origin, zone_normal, zp):
     if s < 0.0:
         s = 0.0
     return pos[p, 0] + 2.0 * s * nrm0, pos[p, 1] + 2.0 * s * nrm1
+
+
+@njit(inline="always", cache=True)
+def ghost_node_3d(pos, p, zone_origin, zone_normal, zp):
+    """(x, y, z) [m] of buffer particle p's ghost node x_g = x_p + 2 s n mirrored into the fluid through
+    zone zp's plane (3D; s = its distance behind the plane, 0 once across it)."""
+    s = 0.0
+    for k in range(3):
+        s -= (pos[p, k] - zone_origin[zp, k]) * zone_normal[zp, k]
+    if s < 0.0:
+        s = 0.0
+    return (pos[p, 0] + 2.0 * s * zone_normal[zp, 0], pos[p, 1] + 2.0 * s * zone_normal[zp, 1],
+            pos[p, 2] + 2.0 * s * zone_normal[zp, 2])
 
 
 @njit(cache=True)
@@ -364,9 +377,7 @@ def corrected_system_3d(pos, vel, rho, mass, kind, cell_start, origin, inv_cell,
             a[r, q] = 0.0
             b[r, q] = 0.0
     support2 = 4.0 * h * h
-    lo0, hi0 = neighbour_span(cell_coord(xg[0], origin[0], inv_cell, nx), nx)
-    lo1, hi1 = neighbour_span(cell_coord(xg[1], origin[1], inv_cell, n1), n1)
-    lo2, hi2 = neighbour_span(cell_coord(xg[2], origin[2], inv_cell, n2), n2)
+    lo0, hi0, lo1, hi1, lo2, hi2 = stencil_3d(xg[0], xg[1], xg[2], origin, inv_cell, nx, n1, n2)
     n_nb = 0
     for j2 in range(lo2, hi2):
         for j1 in range(lo1, hi1):
@@ -435,14 +446,8 @@ def _extrapolate_buffer_3d(pos, vel, rho, mass, kind, zone, n, cell_start, origi
         zp, do_vel, do_rho = extrapolation_request(kind, zone, p, zone_vel_mode, zone_rho_mode)
         if zp < 0:
             continue
-        s = 0.0
-        for k in range(3):
-            s -= (pos[p, k] - zone_origin[zp, k]) * zone_normal[zp, k]
-        if s < 0.0:
-            s = 0.0
         xg = np.empty(3)
-        for k in range(3):
-            xg[k] = pos[p, k] + 2.0 * s * zone_normal[zp, k]
+        xg[0], xg[1], xg[2] = ghost_node_3d(pos, p, zone_origin, zone_normal, zp)
         a = np.empty((4, 4))
         b = np.empty((4, 4))
         n_nb = corrected_system_3d(pos, vel, rho, mass, kind, cell_start, origin, inv_cell, nx, n1, n2, h, inv_h,

@@ -35,10 +35,10 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from ..nnps.cell_list import cell_coord, neighbour_span, row_particles, stencil_2d
+from ..nnps.cell_list import row_particles, stencil_2d, stencil_3d
 from ..particles import KIND_BUFFER, KIND_FLUID
 from .eos import tait_pressure
-from .extrapolation import BufferState, ghost_node
+from .extrapolation import BufferState, ghost_node, ghost_node_3d
 from .kernels import wendland_w
 from .zones import DENSITY_HYDROSTATIC
 
@@ -122,8 +122,8 @@ def _ghost_pressure_excess(pos, rho, mass, kind, zone, n, cell_start, origin, in
 def _ghost_pressure_excess_3d(pos, rho, mass, kind, zone, n, cell_start, origin, inv_cell, nx, n1, n2, kern,
                               zone_origin, zone_normal, feedback_speed, rho_mode, density_value, water_level,
                               rho0, b_tait, gamma, gravity, excess, valid):
-    """The 3D twin of :func:`_ghost_pressure_excess`: ghost node x_g = x_p + 2 s n through the zone's plane
-    (s = −(x_p − o)·n, ≥ 0, as the 3D buffer extrapolation), the last axis vertical."""
+    """The 3D twin of :func:`_ghost_pressure_excess` (ghost nodes through the zone's plane, as the 3D buffer
+    extrapolation's), the last axis vertical."""
     inv_h = kern[1]
     alpha_d = kern[2]
     support2 = 4.0 * kern[0] * kern[0]
@@ -136,16 +136,8 @@ def _ghost_pressure_excess_3d(pos, rho, mass, kind, zone, n, cell_start, origin,
         zp = zone[p]
         if feedback_speed[zp] <= 0.0:
             continue
-        s = 0.0
-        for k in range(3):
-            s -= (pos[p, k] - zone_origin[zp, k]) * zone_normal[zp, k]
-        s = max(s, 0.0)
-        xg0 = pos[p, 0] + 2.0 * s * zone_normal[zp, 0]
-        xg1 = pos[p, 1] + 2.0 * s * zone_normal[zp, 1]
-        xg2 = pos[p, 2] + 2.0 * s * zone_normal[zp, 2]
-        lo0, hi0 = neighbour_span(cell_coord(xg0, origin[0], inv_cell, nx), nx)
-        lo1, hi1 = neighbour_span(cell_coord(xg1, origin[1], inv_cell, n1), n1)
-        lo2, hi2 = neighbour_span(cell_coord(xg2, origin[2], inv_cell, n2), n2)
+        xg0, xg1, xg2 = ghost_node_3d(pos, p, zone_origin, zone_normal, zp)
+        lo0, hi0, lo1, hi1, lo2, hi2 = stencil_3d(xg0, xg1, xg2, origin, inv_cell, nx, n1, n2)
         hydrostatic = rho_mode[zp] == DENSITY_HYDROSTATIC
         p_line = tait_pressure(density_value[zp], rho0, b_tait, gamma)
         g_n = gravity[0] * zone_normal[zp, 0] + gravity[1] * zone_normal[zp, 1] + gravity[2] * zone_normal[zp, 2]
