@@ -433,6 +433,30 @@ def corrected_system_3d(pos, vel, rho, mass, kind, cell_start, origin, inv_cell,
     return n_nb
 
 
+@njit(inline="always", cache=True)
+def solve_corrected_3d(a, b, n_nb, det_min, n_shepard_min):
+    """Solve the 4×4 system of :func:`corrected_system_3d` in place, with the same fallbacks as the 2D one;
+    returns the method used. METHOD_FIRST_ORDER: each column q of ``b`` holds (f_g, h∇f_g); METHOD_SHEPARD
+    (|det Â| < det_min or fewer than ``n_shepard_min`` neighbours): (the Shepard f_g, 0, 0, 0);
+    METHOD_NONE (no fluid neighbour): ``b`` is meaningless. Either way f at a point x is
+    b[0, q] + Σ_k b[1 + k, q] (x_k − x_g,k)/h."""
+    shepard = a[0, 0]
+    s0, s1, s2, s3 = b[0, 0], b[0, 1], b[0, 2], b[0, 3]
+    det = eliminate(a, b, 4, 4) if n_nb >= n_shepard_min else 0.0
+    if abs(det) >= det_min:
+        return METHOD_FIRST_ORDER
+    if shepard > 0.0:
+        b[0, 0] = s0 / shepard
+        b[0, 1] = s1 / shepard
+        b[0, 2] = s2 / shepard
+        b[0, 3] = s3 / shepard
+        for r in range(1, 4):
+            for q in range(4):
+                b[r, q] = 0.0
+        return METHOD_SHEPARD
+    return METHOD_NONE
+
+
 @njit(parallel=True, fastmath=True, cache=True)
 def _extrapolate_buffer_3d(pos, vel, rho, mass, kind, zone, n, cell_start, origin, inv_cell, nx, n1, n2, kern,
                            zone_origin, zone_normal, zone_vel_mode, zone_rho_mode, det_min, n_shepard_min,
@@ -452,31 +476,19 @@ def _extrapolate_buffer_3d(pos, vel, rho, mass, kind, zone, n, cell_start, origi
         b = np.empty((4, 4))
         n_nb = corrected_system_3d(pos, vel, rho, mass, kind, cell_start, origin, inv_cell, nx, n1, n2, h, inv_h,
                                    alpha_d, fac_grad, xg, a, b)
-        if n_nb == 0:
+        method = solve_corrected_3d(a, b, n_nb, det_min, n_shepard_min)
+        if method == METHOD_NONE:
             continue
-        shepard = a[0, 0]
-        sums = np.empty(4)
-        for q in range(4):
-            sums[q] = b[0, q]
-        det = eliminate(a, b, 4, 4) if n_nb >= n_shepard_min else 0.0
-        if abs(det) >= det_min:
-            for q in range(4):  # f_p = f_g + (h∇f)·(x_p − x_g)/h
-                f = b[0, q]
-                for k in range(3):
-                    f += b[1 + k, q] * (pos[p, k] - xg[k]) * inv_h
-                if q == 0:
-                    if do_rho:
-                        rho[p] = f
-                elif do_vel:
-                    vel[p, q - 1] = f
-            method_used[p] = METHOD_FIRST_ORDER
-        elif shepard > 0.0:
-            if do_rho:
-                rho[p] = sums[0] / shepard
-            if do_vel:
-                for k in range(3):
-                    vel[p, k] = sums[1 + k] / shepard
-            method_used[p] = METHOD_SHEPARD
+        for q in range(4):  # f_p = f_g + (h∇f)·(x_p − x_g)/h (no gradient under Shepard)
+            f = b[0, q]
+            for k in range(3):
+                f += b[1 + k, q] * (pos[p, k] - xg[k]) * inv_h
+            if q == 0:
+                if do_rho:
+                    rho[p] = f
+            elif do_vel:
+                vel[p, q - 1] = f
+        method_used[p] = method
 
 
 class BufferExtrapolator:

@@ -23,8 +23,8 @@ and, by the slip mode, its velocity (fixed walls, wall velocity 0):
 v_g is the first-order value at the ghost node (not Taylor-moved to x_w). Fallbacks as the
 buffer extrapolation: Shepard ρ_g (and v_g) when |det Â| < det_min or fewer than n_shepard_min
 fluid neighbours; with no fluid neighbour at all the wall particle is dry: ρ0 and v = 0.
-In 3D the system is the 4×4 one of the 3D buffer extrapolation (``corrected_system_3d``, solved by
-``eliminate``), with the same fallbacks.
+In 3D the system is the 4×4 one of the 3D buffer extrapolation (``corrected_system_3d``, solved with its
+fallbacks by ``solve_corrected_3d``).
 """
 
 from __future__ import annotations
@@ -46,7 +46,7 @@ from .extrapolation import (
     corrected_solution,
     corrected_sums,
     corrected_system_3d,
-    eliminate,
+    solve_corrected_3d,
 )
 
 SLIP_ZERO = 0
@@ -214,24 +214,14 @@ def _mdbc_walls_3d(pos, vel, rho, mass, kind, ident, walls, n_walls, cell_start,
             n_nb = corrected_system_3d(pos, vel, rho, mass, kind, cell_start, origin, inv_cell, nx, n1, n2, h, inv_h,
                                        alpha_d, fac_grad, xg, a, b)
             rho_w = rho0
-            if n_nb > 0:
-                shepard = a[0, 0]
-                s0, s1, s2, s3 = b[0, 0], b[0, 1], b[0, 2], b[0, 3]
-                det = eliminate(a, b, 4, 4) if n_nb >= n_shepard_min else 0.0
-                if abs(det) >= det_min:
-                    # ρ_w = ρ_g + ∇ρ_g·(x_w − x_g), with (h∇ρ)·(x_w − x_g)/h
-                    rho_w = b[0, 0]
-                    for k in range(3):
-                        rho_w += b[1 + k, 0] * (pos[p, k] - xg[k]) * inv_h
-                        vg[k] = b[0, 1 + k]
-                    method_used[p] = METHOD_FIRST_ORDER
-                elif shepard > 0.0:
-                    inv_s = 1.0 / shepard
-                    rho_w = s0 * inv_s
-                    vg[0] = s1 * inv_s
-                    vg[1] = s2 * inv_s
-                    vg[2] = s3 * inv_s
-                    method_used[p] = METHOD_SHEPARD
+            method = solve_corrected_3d(a, b, n_nb, det_min, n_shepard_min)
+            if method != METHOD_NONE:
+                # ρ_w = ρ_g + ∇ρ_g·(x_w − x_g), with (h∇ρ)·(x_w − x_g)/h (no gradient under Shepard)
+                rho_w = b[0, 0]
+                for k in range(3):
+                    rho_w += b[1 + k, 0] * (pos[p, k] - xg[k]) * inv_h
+                    vg[k] = b[0, 1 + k]
+                method_used[p] = method
             rho[p] = max(rho_w, rho0)
             if slip == SLIP_NO_SLIP:
                 for k in range(3):
