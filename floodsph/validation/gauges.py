@@ -51,17 +51,23 @@ def gauge_series(run_dir: Path, name: str) -> tuple[np.ndarray, np.ndarray, dict
     return t * math.sqrt(g / H), (eta - z0) / H, geo
 
 
-def pressure_series(run_dir: Path, name: str, scales: dict[str, float] | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """(T = t √(g/H), p/(ρ0 g H)) of point gauge ``name`` of a run (``scales``: :func:`run_scales`, read
-    from the run when not given); empty arrays if the gauge CSV is missing or has no pressure. A sample
-    with no fluid within 2h (NaN in the CSV) is a dry sensor: p = 0, as the experiment's gauge pressure."""
-    geo = run_scales(run_dir) if scales is None else scales
-    H, g = geo["H"], geo["g"]
+def sensor_pressure(run_dir: Path, name: str) -> tuple[np.ndarray, np.ndarray]:
+    """(t [s], p [Pa]) of point gauge ``name`` of a run; empty arrays if the gauge CSV is missing or has no
+    pressure. A sample with no fluid within 2h (NaN in the CSV) is a dry sensor: p = 0, as the
+    experiment's gauge pressure."""
     cols = gauge_csv(Path(run_dir), name)
     if cols is None or "pressure_pa" not in cols:
         return np.array([]), np.array([])
-    p = np.nan_to_num(cols["pressure_pa"], nan=0.0)
-    return cols["time_s"] * math.sqrt(g / H), p / (geo["rho0"] * g * H)
+    return cols["time_s"], np.nan_to_num(cols["pressure_pa"], nan=0.0)
+
+
+def pressure_series(run_dir: Path, name: str, scales: dict[str, float] | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(T = t √(g/H), p/(ρ0 g H)) of point gauge ``name`` of a run (``scales``: :func:`run_scales`, read
+    from the run when not given), by :func:`sensor_pressure`."""
+    geo = run_scales(run_dir) if scales is None else scales
+    H, g = geo["H"], geo["g"]
+    t, p = sensor_pressure(run_dir, name)
+    return t * math.sqrt(g / H), p / (geo["rho0"] * g * H)
 
 
 #: p/(ρ g H) that marks the wave's arrival at a pressure sensor (reported, not scored)

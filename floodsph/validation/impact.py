@@ -25,6 +25,7 @@ import numpy as np
 from floodsph.analysis.metrics import gauge_errors, judge
 from floodsph.analysis.references import reference_columns
 from floodsph.validation.figures import REPEAT_COLORS, SPH_COLOR
+from floodsph.validation.gauges import sensor_pressure
 from floodsph.validation.results import Metric, Panel
 from floodsph.validation.runs import first_fluid_box, gauge_csv, gravity_magnitude, read_config
 from floodsph.validation.spec import N_STATIONS, ImpactParams, Problem
@@ -51,13 +52,6 @@ def first_peak(t: np.ndarray, values: np.ndarray, window: tuple[float, float]) -
         return float("nan"), float("nan")
     i = int(np.argmax(np.where(use, values, -np.inf)))
     return float(t[i]), float(values[i])
-
-
-def _pressure_series(run_dir: Path, name: str) -> tuple[np.ndarray, np.ndarray]:
-    cols = gauge_csv(run_dir, name)
-    if cols is None or "pressure_pa" not in cols:
-        return np.array([]), np.array([])
-    return cols["time_s"], np.nan_to_num(cols["pressure_pa"], nan=0.0)
 
 
 def score_impact(run_dir: Path, problem: Problem, n: int = N_STATIONS):
@@ -96,7 +90,7 @@ def score_impact(run_dir: Path, problem: Problem, n: int = N_STATIONS):
                    {"x": t, "y": h, "label": f"SPH {gauge}", "color": SPH_COLOR, "lw": 1.5}]))
     width = float(prm.filter_s)
     for gauge in prm.pressures:
-        t, p = _pressure_series(run_dir, gauge)
+        t, p = sensor_pressure(run_dir, gauge)
         if t.size == 0:
             notes.append(f"no pressure in gauges/{gauge}.csv of the run folder")
         column = f"{gauge}_Pa"
