@@ -673,7 +673,7 @@ class OpenBoundary(_Model):
             if len(self.end) != len(self.start) or len(self.normal) != len(self.start):
                 raise CaseConfigError([("", "start, end and normal must have the same number of components")])
             t = [b - a for a, b in zip(self.start, self.end)]
-            lt = math.sqrt(sum(c * c for c in t))
+            lt = math.hypot(*t)
             if lt == 0:
                 problems.append(("end", "equals start (zero-length segment)"))
             if ln == 0:
