@@ -66,12 +66,42 @@ def _rint(x: float) -> float:
     return float(round(x)) if math.isfinite(x) else x
 
 
+def _shell_count(radius: float, length: float, dx: float, layers: int) -> float:
+    """Particles of a cylindrical shell (geometry.cylinder_wall): rings of round(2π r_k/dx) per layer, every dx."""
+    rings = sum(max(3, _rint(2 * math.pi * (radius + (k + 0.5) * dx) / dx)) for k in range(layers))
+    return rings * max(_rint(length / dx), 0.0)
+
+
+def _pipe_length_in_shaft(pipe, shaft) -> float:
+    """Length [m] of a horizontal pipe's axis inside a vertical shell's interior (build_case leaves the
+    pipe's particles there out: a pipe through the foot of a manhole shaft); 0 for a vertical pipe."""
+    perm, (a, b), s0, s1 = pipe.frame()
+    if perm[2] == 2 or not shaft.z_min <= b <= shaft.z_max:
+        return 0.0
+    across = shaft.center[perm[0]] if perm[0] < 2 else 0.0  # the shaft's axis in the pipe's horizontal cross axis
+    along = shaft.center[perm[2]]
+    d = abs(a - across)
+    if d >= shaft.radius:
+        return 0.0
+    half = math.sqrt(shaft.radius**2 - d**2)
+    return max(0.0, min(s1, along + half) - max(s0, along - half))
+
+
 def particle_estimate(cfg: CaseConfig) -> tuple[float, float, float]:
     """(fluid, wall, buffer) particle counts of ``build_case(cfg)`` from the geometry alone: boxes by
     the builder's count (exact fill or lattice), polygons by shoelace area / dx² (× width / dx when swept), box walls by their band minus openings, segment
     walls and open-boundary buffers by length/dx × layers (walls shared by two entries counted twice)."""
     from floodsph.case.geometry import exact_box_counts
-    from floodsph.config.schema import FluidBox, FluidCylinder, WallBlock, WallBox, WallCylinder, WallPlate
+    from floodsph.config.schema import (
+        FluidBox,
+        FluidCylinder,
+        FluidPipe,
+        WallBlock,
+        WallBox,
+        WallCylinder,
+        WallPipe,
+        WallPlate,
+    )
 
     dx, dim = cfg.particles.dx, cfg.dim
     fluid = 0.0
@@ -82,6 +112,9 @@ def particle_estimate(cfg: CaseConfig) -> tuple[float, float, float]:
             fluid += math.prod(max(_rint((b - a) / dx), 0.0) for a, b in zip(f.min, f.max))
         elif isinstance(f, FluidCylinder):
             fluid += math.pi * f.radius**2 * (f.z_max - f.z_min) / dx**3
+        elif isinstance(f, FluidPipe):
+            _, _, s0, s1 = f.frame()
+            fluid += math.pi * f.radius**2 * (s1 - s0) / dx**3
         else:  # a polygon, swept along y in 3D
             fluid += abs(f.area()) * ((f.y[1] - f.y[0]) / dx if f.y is not None else 1.0) / dx**2
     wall = 0.0
@@ -104,10 +137,13 @@ def particle_estimate(cfg: CaseConfig) -> tuple[float, float, float]:
                         for o in w.openings)
             wall += max(area, 0.0) / dx**2 * layers
         elif isinstance(w, WallCylinder):
-            rings = sum(max(3, _rint(2 * math.pi * (w.radius + (k + 0.5) * dx) / dx)) for k in range(layers))
-            wall += rings * max(_rint((w.z_max - w.z_min) / dx), 0.0)
+            wall += _shell_count(w.radius, w.z_max - w.z_min, dx, layers)
             if w.bottom:
                 wall += math.pi * (w.radius + layers * dx) ** 2 / dx**2 * layers
+        elif isinstance(w, WallPipe):
+            _, _, s0, s1 = w.frame()
+            inside = sum(_pipe_length_in_shaft(w, c) for c in cfg.wall if isinstance(c, WallCylinder))
+            wall += _shell_count(w.radius, max(s1 - s0 - inside, 0.0), dx, layers)
         else:
             wall += max(1.0, _rint(math.dist(w.start, w.end) / dx)) * layers
     buffer = sum((max(1.0, _rint(o.length / dx)) if o.center is None else o.measure / dx**2) * cfg.zone_layers(i)

@@ -57,8 +57,8 @@ def test_every_builtin_case_loads_with_its_one_line_description_and_cited_source
         assert path.read_text().startswith("#"), f"{name}: header comment citing the source"
         cfg = load_case_config(name)
         assert cfg.case.name == name and cfg.case.description == desc and cfg.case.source
-        # channel-flow is a closed conduit without gravity (no hydrostatic gradient); two cases are 3D
-        d = 3 if name.endswith("-3d") or name == "spheric-test2" else 2
+        # channel-flow is a closed conduit without gravity (no hydrostatic gradient); three cases are 3D
+        d = 3 if name.endswith("-3d") or name in ("spheric-test2", "rubinato-manhole") else 2
         expected = [0.0] * d if name == "channel-flow" else [0.0] * (d - 1) + [-9.81]
         assert cfg.dim == d and cfg.physics.gravity == expected
         assert resolve_case_source(name) == path
@@ -144,7 +144,7 @@ def test_a_segment_normal_is_normalised_and_must_be_perpendicular(base):
         (["time.output_interval=2.0"], "time.output_interval: 2 s is longer than time.t_end=1 s"),
         (["time.output_times=[0.5, 1.5]"], "time.output_times[1]: 1.5 s is not in (0, t_end=1]"),
         (["physics.alpha=-1"], "physics.alpha: must be >= 0, got -1"),
-        (["fluid.0.shape=circle"], "fluid[0].shape: unknown shape 'circle' (allowed: box, polygon, cylinder)"),
+        (["fluid.0.shape=circle"], "fluid[0].shape: unknown shape 'circle' (allowed: box, polygon, cylinder, pipe)"),
         (["wall.0.layers=9"], "wall[0]: its 9 particle layers (0.18 m thick) reach outside the domain"),
         (["newsection.key=1"], "newsection: unknown field"),
         (['gauge=[{kind = "surface", name = "a", x = 0.2}, {kind = "surface", name = "a", x = 5.0}]'],

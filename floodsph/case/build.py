@@ -17,10 +17,12 @@ from floodsph.config.schema import (
     DensityPressure,
     FluidBox,
     FluidCylinder,
+    FluidPipe,
     VelocityFlowRate,
     WallBlock,
     WallBox,
     WallCylinder,
+    WallPipe,
     WallPlate,
     opening_strips,
     zone_front_point,
@@ -92,6 +94,9 @@ def fluid_positions(cfg: CaseConfig, i: int) -> np.ndarray:
         return geo.box_lattice(f.min, f.max, dx)
     if isinstance(f, FluidCylinder):
         return geo.cylinder_fill(f.center, f.radius, f.z_min, f.z_max, dx)
+    if isinstance(f, FluidPipe):
+        perm, c, s0, s1 = f.frame()
+        return geo.to_global(geo.cylinder_fill(c, f.radius, s0, s1, dx), perm)
     if f.y is not None:  # 3D: swept along y
         return geo.extruded_polygon_fill(f.vertices, f.y, cfg.domain.min, dx)
     return geo.polygon_fill(f.vertices, cfg.domain.min, dx)
@@ -128,6 +133,9 @@ def wall_positions(cfg: CaseConfig, j: int) -> np.ndarray:
         return geo.plate_wall(w.min, w.max, w.z, dx, layers, w.openings)
     if isinstance(w, WallCylinder):
         return geo.cylinder_wall(w.center, w.radius, w.z_min, w.z_max, dx, layers, w.bottom)
+    if isinstance(w, WallPipe):
+        perm, c, s0, s1 = w.frame()
+        return geo.to_global(geo.cylinder_wall(c, w.radius, s0, s1, dx, layers), perm)
     return geo.segment_wall(w.start, w.end, w.normal, dx, layers)
 
 
@@ -145,6 +153,10 @@ def wall_ghosts(cfg: CaseConfig, j: int, pos: np.ndarray) -> tuple[np.ndarray, n
         return plate_wall_ghosts(pos, w.z)
     if isinstance(w, WallCylinder):
         return cylinder_wall_ghosts(pos, w.center, w.radius, w.z_min, w.z_max)
+    if isinstance(w, WallPipe):
+        perm, c, s0, s1 = w.frame()
+        node, normal = cylinder_wall_ghosts(geo.to_local(pos, perm), c, w.radius, s0, s1)
+        return geo.to_global(node, perm), geo.to_global(normal, perm)
     return segment_wall_ghosts(pos, w.start, w.normal)
 
 
@@ -155,6 +167,9 @@ def _in_region(cfg: CaseConfig, i: int, pos: np.ndarray) -> np.ndarray:
         return geo.inside_box(pos, f.min, f.max, -geo.TOL * cfg.particles.dx)
     if isinstance(f, FluidCylinder):
         return geo.in_cylinder(pos, f.center, f.radius, f.z_min, f.z_max, geo.TOL * cfg.particles.dx)
+    if isinstance(f, FluidPipe):
+        perm, c, s0, s1 = f.frame()
+        return geo.in_cylinder(geo.to_local(pos, perm), c, f.radius, s0, s1, geo.TOL * cfg.particles.dx)
     if f.y is not None:
         tol = geo.TOL * cfg.particles.dx
         return geo.in_polygon(pos[:, [0, 2]], f.vertices) & (pos[:, 1] > f.y[0] + tol) & (pos[:, 1] < f.y[1] - tol)
@@ -175,9 +190,25 @@ def _in_wall(cfg: CaseConfig, j: int, pos: np.ndarray) -> np.ndarray:
         return geo.in_block(pos, w.min, w.max, dx)
     if isinstance(w, WallPlate):
         return geo.in_plate_band(pos, w.min, w.max, w.z, band, w.openings, dx)
-    if isinstance(w, WallCylinder):
-        return geo.in_cylinder_band(pos, w.center, w.radius, w.z_min, w.z_max, band, w.bottom, dx)
+    if isinstance(w, (WallCylinder, WallPipe)):  # a shell's band stops where another shell's interior begins
+        if isinstance(w, WallCylinder):
+            inside = geo.in_cylinder_band(pos, w.center, w.radius, w.z_min, w.z_max, band, w.bottom, dx)
+        else:
+            perm, c, s0, s1 = w.frame()
+            inside = geo.in_cylinder_band(geo.to_local(pos, perm), c, w.radius, s0, s1, band, False, dx)
+        for k in range(len(cfg.wall)):
+            if k != j and isinstance(cfg.wall[k], (WallCylinder, WallPipe)):
+                inside &= ~_in_shell_interior(cfg.wall[k], pos, dx)
+        return inside
     return geo.in_segment_band(pos, w.start, w.end, w.normal, band, dx)
+
+
+def _in_shell_interior(w, pos: np.ndarray, dx: float) -> np.ndarray:
+    """Mask of points strictly inside (by 1e-6·dx) the fluid space of a cylindrical shell or pipe ``w``."""
+    if isinstance(w, WallCylinder):
+        return geo.in_cylinder(pos, w.center, w.radius, w.z_min, w.z_max, geo.TOL * dx)
+    perm, c, s0, s1 = w.frame()
+    return geo.in_cylinder(geo.to_local(pos, perm), c, w.radius, s0, s1, geo.TOL * dx)
 
 
 def zone_geometry(cfg: CaseConfig, i: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, int, float]:
@@ -329,6 +360,12 @@ def build_case(cfg: CaseConfig) -> Case:
     dim, dx, ph = cfg.dim, cfg.particles.dx, cfg.physics
     fluids = [fluid_positions(cfg, i) for i in range(len(cfg.fluid))]
     walls = [wall_positions(cfg, j) for j in range(len(cfg.wall))]
+    # where shells meet (a pipe entering a manhole shaft) each leaves out what lies in the other's interior
+    shells = [j for j, w in enumerate(cfg.wall) if isinstance(w, (WallCylinder, WallPipe))]
+    for j in shells:
+        for k in shells:
+            if k != j:
+                walls[j] = walls[j][~_in_shell_interior(cfg.wall[k], walls[j], dx)]
     buffers = [buffer_positions(cfg, i) for i in range(len(cfg.open_boundary))]
     _check(cfg, fluids, walls, buffers)
 
@@ -352,7 +389,7 @@ def build_case(cfg: CaseConfig) -> Case:
     rho_f, vel_f, level_f = [], [], []
     for f, pos in zip(cfg.fluid, fluids):
         if f.hydrostatic:
-            z_top = f.max[-1] if isinstance(f, FluidBox) else f.bounds()[1][-1]
+            z_top = f.water_level if f.water_level is not None else f.top()
             rho_f.append(hydrostatic_density(z_top - pos[:, -1], ph.rho0, -gravity[-1], const.B, ph.gamma))
             level_f.append(np.full(len(pos), z_top))
         else:
@@ -371,8 +408,8 @@ def build_case(cfg: CaseConfig) -> Case:
     # where two walls meet (a shaft under a plate, a box's sides on it) the later one leaves out what an
     # earlier one already fills: no doubled particles (closer than JOIN_DISTANCE·dx)
     for j in range(1, len(walls)):
-        if isinstance(cfg.wall[j], (WallPlate, WallCylinder)) or any(
-                isinstance(w, (WallPlate, WallCylinder)) for w in cfg.wall[:j]):
+        if isinstance(cfg.wall[j], (WallPlate, WallCylinder, WallPipe)) or any(
+                isinstance(w, (WallPlate, WallCylinder, WallPipe)) for w in cfg.wall[:j]):
             walls[j] = walls[j][geo.drop_near(walls[j], np.concatenate(walls[:j]), JOIN_DISTANCE * dx)]
     wall_pos = np.concatenate(walls) if walls else np.zeros((0, dim))
     wall_keep = geo.unique_points(wall_pos, dx)

@@ -202,6 +202,19 @@ def in_cylinder_band(pos: np.ndarray, center, radius: float, z_min: float, z_max
     return shell
 
 
+def to_local(pos: np.ndarray, perm) -> np.ndarray:
+    """Points [m] in a pipe's frame (:meth:`floodsph.config.schema.WallPipe.frame`): columns ``perm``, the
+    axis last, so the vertical-cylinder functions apply to a pipe along any axis."""
+    return pos[:, list(perm)]
+
+
+def to_global(local: np.ndarray, perm) -> np.ndarray:
+    """Inverse of :func:`to_local`."""
+    out = np.empty_like(local)
+    out[:, list(perm)] = local
+    return out
+
+
 def drop_near(new: np.ndarray, old: np.ndarray, distance: float) -> np.ndarray:
     """Mask of the points of ``new`` farther than ``distance`` [m] from every point of ``old``: where a
     wall meets another (a shaft under a plate) the later one leaves out what the earlier one fills.

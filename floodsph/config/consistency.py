@@ -41,11 +41,19 @@ def initial_depth_max(cfg) -> float:
             if math.floor((hi[-1] - lo[-1]) / dx + 0.5) > 0:
                 lows.append(lo[-1])
                 highs.append(hi[-1])
-        elif f.shape == "box":
-            rows = max(round((hi[-1] - lo[-1]) / dx), 0)
+        elif f.shape in ("box", "cylinder") or (f.shape == "pipe" and f.frame()[0][2] == 2):
+            rows = max(round((hi[-1] - lo[-1]) / dx), 0)  # a vertical cylinder's rows from its bottom
             if rows > 0:
                 lows.append(lo[-1])
                 highs.append(lo[-1] + rows * dx)
+        elif f.shape == "pipe":  # a horizontal pipe: its rows at (k + ½)·dx about the axis, within the radius
+            k = 0
+            while math.hypot((k + 1.5) * dx, 0.5 * dx) < f.radius - 1e-6 * dx:
+                k += 1
+            if math.hypot(0.5 * dx, 0.5 * dx) < f.radius - 1e-6 * dx:
+                centre = f.frame()[1][1]
+                lows.append(centre - (k + 1) * dx)
+                highs.append(centre + (k + 1) * dx)
         else:
             lows.append(lo[-1])
             highs.append(max(hi[-1], lo[-1] + dx))

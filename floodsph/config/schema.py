@@ -179,6 +179,22 @@ class _Fluid(_Model):
         True, description="Initial density from the hydrostatic pressure below the block's top: "
         "ρ = ρ0(1 + ρ0 g (z_top − z)/B)^(1/γ), B = c0² ρ0/γ (default true); false: ρ = ρ0.",
     )
+    water_level: float | None = Field(
+        None, description="With hydrostatic: the level z_top in m the initial pressure is counted from, when the "
+        "block lies under a column of other water (a full pipe under a manhole shaft); default the block's top. "
+        "Not below the block's top.",
+    )
+
+    def top(self) -> float:
+        """The z [m] of the block's highest point (its bounding box's top)."""
+        return self.bounds()[1][-1]
+
+    @model_validator(mode="after")
+    def _level(self) -> "_Fluid":
+        if self.water_level is not None and self.water_level < self.top() - 1e-12:
+            raise CaseConfigError([("water_level", f"{self.water_level:g} m is below the block's top "
+                                    f"{self.top():g} m: the water above the level would be under tension")])
+        return self
 
 
 class FluidBox(_Fluid):
@@ -255,6 +271,65 @@ class FluidCylinder(_Fluid):
         """Bounding box (lower, upper corner) in m."""
         (x, y), r = self.center, self.radius
         return [x - r, y - r, self.z_min], [x + r, y + r, self.z_max]
+
+
+AXES = ("x", "y", "z")
+
+
+def _pipe_axis(start, end) -> tuple[int | None, str | None]:
+    """(index of the axis that start → end runs along, None) or (None, why not): a pipe is parallel to one axis."""
+    if len(start) != 3 or len(end) != 3:
+        return None, "start and end of a pipe need 3 components [x, y, z]"
+    along = [k for k in range(3) if end[k] != start[k]]
+    if len(along) != 1:
+        return None, (f"{_fmt(start)} → {_fmt(end)} must run along one axis (x, y or z): the other two "
+                      "coordinates equal")
+    if end[along[0]] < start[along[0]]:
+        return None, f"end {_fmt(end)} must lie beyond start {_fmt(start)} along the {AXES[along[0]]} axis"
+    return along[0], None
+
+
+class _PipeGeometry(_Model):
+    """A circular cylinder of any axis-parallel direction (3D), from ``start`` to ``end`` on its axis."""
+
+    start: Annotated[list[float], Field(min_length=3, max_length=3)] = Field(
+        description="One end of the axis [x, y, z] in m.")
+    end: Annotated[list[float], Field(min_length=3, max_length=3)] = Field(
+        description="The other end [x, y, z] in m: along x, y or z from start (greater on that axis).")
+    radius: float = Field(gt=0, description="Inner radius in m (> 0; the fluid side).")
+
+    @model_validator(mode="after")
+    def _axis(self) -> "_PipeGeometry":
+        axis, why = _pipe_axis(self.start, self.end)
+        if axis is None:
+            raise CaseConfigError([("end", why)])
+        return self
+
+    def frame(self) -> tuple[list[int], list[float], float, float]:
+        """(perm, centre, s_min, s_max): the axis runs along global axis perm[2]; a point's local
+        coordinates pos[:, perm] are (the two across it, the one along it); ``centre`` is the axis in
+        the first two, [s_min, s_max] its extent along it [m]. A vertical pipe is the cylinder's frame."""
+        axis, why = _pipe_axis(self.start, self.end)
+        if axis is None:
+            raise CaseConfigError([("end", why)])
+        perm = [k for k in range(3) if k != axis] + [axis]
+        return perm, [self.start[perm[0]], self.start[perm[1]]], self.start[axis], self.end[axis]
+
+    def bounds(self) -> tuple[list[float], list[float]]:
+        """Bounding box (lower, upper corner) in m of the inner cylinder."""
+        perm, c, s0, s1 = self.frame()
+        lo, hi = [0.0] * 3, [0.0] * 3
+        for k, (a, b) in zip(perm, ((c[0] - self.radius, c[0] + self.radius), (c[1] - self.radius, c[1] + self.radius),
+                                    (s0, s1))):
+            lo[k], hi[k] = a, b
+        return lo, hi
+
+
+class FluidPipe(_Fluid, _PipeGeometry):
+    """[[fluid]] shape = "pipe": water filling a circular pipe (3D) along x, y or z from start to end, e.g.
+    a full sewer; filled on its own lattice, symmetric about the axis, as a cylinder block."""
+
+    shape: Literal["pipe"] = Field(description='"pipe".')
 
 
 class PlateOpening(_Model):
@@ -426,7 +501,7 @@ class WallPlate(_Wall):
 
 class WallCylinder(_Wall):
     """[[wall]] shape = "cylinder": a vertical cylindrical shell (3D), fluid inside, its layers outside the
-    radius: a manhole shaft, a round tank, a pipe."""
+    radius: a manhole shaft, a round tank (a pipe along any axis: shape = "pipe")."""
 
     shape: Literal["cylinder"] = Field(description='"cylinder".')
     center: Vec2 = Field(description="Axis position [x, y] in m.")
@@ -441,6 +516,15 @@ class WallCylinder(_Wall):
         if not self.z_max > self.z_min:
             raise CaseConfigError([("z_max", f"{self.z_max:g} must be greater than z_min = {self.z_min:g}")])
         return self
+
+
+class WallPipe(_Wall, _PipeGeometry):
+    """[[wall]] shape = "pipe": a circular pipe's shell (3D) along x, y or z from start to end, fluid
+    inside, its layers outside the radius, both ends open (an [[open_boundary]] disk there, or another
+    shell). Where it meets another cylindrical shell (a pipe entering a manhole shaft) each leaves
+    out its particles inside the other's interior, so the water passes."""
+
+    shape: Literal["pipe"] = Field(description='"pipe".')
 
 
 WALL_CONDITIONS = ("dbc", "mdbc")
@@ -824,8 +908,9 @@ class Output(_Model):
         0.5, gt=0, lt=1, description="Fluid fraction defining the free surface (default 0.5, in (0, 1)).")
 
 
-FluidBlock = Annotated[Union[FluidBox, FluidPolygon, FluidCylinder], Field(discriminator="shape")]
-Wall = Annotated[Union[WallBox, WallSegment, WallBlock, WallPlate, WallCylinder], Field(discriminator="shape")]
+FluidBlock = Annotated[Union[FluidBox, FluidPolygon, FluidCylinder, FluidPipe], Field(discriminator="shape")]
+Wall = Annotated[Union[WallBox, WallSegment, WallBlock, WallPlate, WallCylinder, WallPipe],
+                 Field(discriminator="shape")]
 #: the shapes that need a 3D domain
 THREE_D_SHAPES = (FluidCylinder, WallPlate, WallCylinder)
 Gauge = Annotated[Union[SurfaceGauge, PointGauge], Field(discriminator="kind")]
@@ -936,6 +1021,13 @@ def wall_band(cfg: CaseConfig, j: int) -> tuple[list[float], list[float]]:
     if isinstance(w, WallCylinder):
         (x, y), r = w.center, w.radius + t
         return [x - r, y - r, w.z_min - (t if w.bottom else 0.0)], [x + r, y + r, w.z_max]
+    if isinstance(w, WallPipe):
+        perm, (a, b), s0, s1 = w.frame()
+        lo, hi = [0.0] * 3, [0.0] * 3
+        r = w.radius + t
+        for k, (u, v) in zip(perm, ((a - r, a + r), (b - r, b + r), (s0, s1))):
+            lo[k], hi[k] = u, v
+        return lo, hi
     pts = [w.start, w.end] + [[p - t * n for p, n in zip(q, w.normal)] for q in (w.start, w.end)]
     return [min(p[i] for p in pts) for i in range(len(w.start))], [max(p[i] for p in pts) for i in range(len(w.start))]
 
@@ -980,9 +1072,9 @@ def _problems(cfg: CaseConfig) -> list[tuple[str, str]]:
         ok = need(f"{p}.velocity", f.velocity)
         if isinstance(f, FluidBox):
             ok = need(f"{p}.min", f.min) and ok
-        elif isinstance(f, FluidCylinder):
+        elif isinstance(f, (FluidCylinder, FluidPipe)):
             if d != 3:
-                out.append((p, "cylinder blocks need a 3D domain"))
+                out.append((p, f"{f.shape} blocks need a 3D domain"))
                 ok = False
         elif d == 3 and f.y is None:
             out.append((f"{p}.y", "a polygon in a 3D domain is swept along y: give y = [y_min, y_max]"))
@@ -1000,7 +1092,7 @@ def _problems(cfg: CaseConfig) -> list[tuple[str, str]]:
             ok = need(f"{p}.min", w.min)
             if not w.floor and d != 3:
                 out.append((f"{p}.floor", "a box without its floor needs a 3D domain (in 2D use segment walls)"))
-        elif isinstance(w, (WallPlate, WallCylinder)):
+        elif isinstance(w, (WallPlate, WallCylinder, WallPipe)):
             ok = d == 3
             if not ok:
                 out.append((p, f"{w.shape} walls need a 3D domain"))

@@ -29,14 +29,22 @@ def _run_problem(problem: Problem, run_dir: Path, dx, overrides, progress: bool,
     from floodsph.runner import run_case
     from floodsph.simulation import SimulationUnstable
 
-    try:
-        run_case(problem.case, out=run_dir, dx=dx, progress=progress,
-                 overrides=list(problem.overrides) + list(overrides), log=log)
-    except SimulationUnstable as exc:
-        return "unstable", str(exc)
-    except CaseConfigError as exc:
-        return "error", f"invalid case: {exc}"
-    return "ok", ""
+    members = problem.members or (None,)
+    status, messages = "ok", []
+    for member, member_dir in zip(members, problem.run_dirs(run_dir)):
+        extra = list(member.overrides) if member is not None else []
+        label = f"{member.name}: " if member is not None else ""
+        if member is not None:
+            log(f"validate: {problem.name}: member {member.name} → {member_dir}")
+        try:
+            run_case(problem.case, out=member_dir, dx=dx, progress=progress,
+                     overrides=list(problem.overrides) + extra + list(overrides), log=log)
+        except SimulationUnstable as exc:
+            status = "unstable" if status == "ok" else status
+            messages.append(f"{label}{exc}")
+        except CaseConfigError as exc:
+            return "error", f"{label}invalid case: {exc}"
+    return status, "; ".join(messages)
 
 
 def score_problem(problem: Problem, run_dir: Path, n: int = N_STATIONS, status: str = "ok",
@@ -55,17 +63,23 @@ def score_problem(problem: Problem, run_dir: Path, n: int = N_STATIONS, status: 
         return res
     if status == "error":
         return res
-    if not (run_dir / "frames").is_dir():
-        res.status, res.message = "missing", f"no run folder with frames at {run_dir}"
+    dirs = problem.run_dirs(run_dir)
+    absent = [d for d in dirs if not (d / "frames").is_dir()]
+    if len(absent) == len(dirs):
+        res.status, res.message = "missing", f"no run folder with frames at {', '.join(str(d) for d in dirs)}"
         return res
+    if absent:
+        res.notes.append(f"warning: {len(absent)} of {len(dirs)} member runs are missing: "
+                         f"{', '.join(d.name for d in absent)}")
+    present = [d for d in dirs if d not in absent]
     try:
-        cfg = read_config(run_dir)
+        cfg = read_config(present[0])
     except (RunConfigMissing, CaseConfigError) as exc:
         res.status, res.message = "error", f"cannot score the run folder: {exc}"
         return res
     if cfg.case.name != problem.case:
         res.notes.append(f"warning: the run folder holds case {cfg.case.name!r}, not {problem.case!r}")
-    res.cost = run_cost(run_dir)
+    res.cost = run_cost(present[0]) if not problem.members else member_cost([run_cost(d) for d in present])
     res.dx = res.cost.get("dx_m") or cfg.particles.dx
     res.wall_time_s = res.cost.get("wall_time_s")
     if res.cost.get("status") not in (None, "completed") and res.status == "ok":
@@ -80,6 +94,22 @@ def score_problem(problem: Problem, run_dir: Path, n: int = N_STATIONS, status: 
     res.metrics, res.panels = metrics, panels
     res.notes.extend(notes)
     return res
+
+
+def member_cost(costs: list[dict]) -> dict:
+    """The cost of a problem's member runs together: steps and wall time summed, particles the largest,
+    the rest from the first; ``members`` their number."""
+    out = dict(costs[0]) if costs else {}
+    for key in ("steps", "wall_time_s"):
+        vals = [c.get(key) for c in costs]
+        out[key] = sum(vals) if vals and all(v is not None for v in vals) else None
+    for key in ("particles", "particles_fluid", "particles_wall"):
+        vals = [c.get(key) for c in costs if c.get(key) is not None]
+        out[key] = max(vals) if vals else None
+    statuses = {c.get("status") for c in costs}
+    out["status"] = "completed" if statuses == {"completed"} else ", ".join(sorted(str(x) for x in statuses))
+    out["members"] = len(costs)
+    return out
 
 
 def validate(names=None, out: Path | None = None, dx: float | None = None, json_path: Path | None = None,

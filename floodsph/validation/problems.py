@@ -15,6 +15,7 @@ from floodsph.validation.hydrostatic import score_hydrostatic
 from floodsph.validation.impact import score_impact
 from floodsph.validation.jet import LAYER, X_JET, score_jet
 from floodsph.validation.profiles import score_profiles
+from floodsph.validation.rig import rig_members, score_rig
 from floodsph.validation.spec import (
     N_STATIONS,
     Baseline,
@@ -26,6 +27,7 @@ from floodsph.validation.spec import (
     Problem,
     ProfileParams,
     ProfileRef,
+    RigParams,
     SurgeParams,
     SurgeRef,
 )
@@ -234,6 +236,38 @@ SPHERIC_TEST2 = Problem(
     ),
 )
 
+RUBINATO_RIG = RigParams(
+    reference_file="validation/rubinato2017_manhole_exchange_steady.csv",
+    reference_label="Rubinato 2017",
+    scenario="S4",
+    crest_m=0.478,
+    pipe_diameter_m=0.075,
+    manhole_diameter_m=0.24,
+    window=(2.0, 4.0),
+    head_gauges=("pipe_up", "pipe_down"),
+)
+
+RUBINATO_MANHOLE = Problem(
+    name="rubinato-manhole",
+    title="Sheffield manhole rig (Rubinato et al. 2017): sewer-to-surface exchange discharge, steady tests S4",
+    case="rubinato-manhole",
+    score=score_rig,
+    tolerance="report only: the exchange discharge of the eight S4 tests against the measured one, no coefficient "
+              "fitted",
+    target_dx=0.015,
+    params=RUBINATO_RIG,
+    members=rig_members(RUBINATO_RIG),
+    # the flow is slow (1.2 m/s in the pipe): Mach 0.1 at 2.5 m/s instead of the case's automatic 43 m/s,
+    # sized for a dam-break front; the runs' summary.json report the measured Mach number
+    overrides=("physics.c0=25",),
+    notes=(
+        "Each test is a run of the case rubinato-manhole with the test's pipe discharge at the inlet (from its "
+        "Re_p) and its measured pipe head h_p at the outlet, 0.35 m downstream of the manhole centre; the "
+        "exchange discharge is predicted (docs/three-d.md, \"The Sheffield manhole rig\"). At Δl = 1.5 cm "
+        "the 75 mm pipe is 5 particles across and the 3–6 cm of head over the crest 2–4: a coarse rig.",
+    ),
+)
+
 # --------------------------------------------------------------------------- classic checks
 
 DAMBREAK_DRY = Problem(
@@ -333,7 +367,7 @@ CHANNEL_FLOW = Problem(
 
 PROBLEMS: dict[str, Problem] = {p.name: p for p in (
     DAMBREAK_WETBED, JET_TANK, INFLOW_WETBED, DAMBREAK_INFLOW, DAMBREAK_DRY, DAMBREAK_STOKER, HYDROSTATIC, LOBOVSKY,
-    CHANNEL_FLOW, MANHOLE_STREET_3D, SPHERIC_TEST2,
+    CHANNEL_FLOW, MANHOLE_STREET_3D, SPHERIC_TEST2, RUBINATO_MANHOLE,
 )}
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, TypeVar, Union
 
 from floodsph.validation.figures import SWE_STYLE
@@ -214,9 +215,49 @@ class ImpactParams:
         return [self.reference_file]
 
 
+@dataclass(frozen=True)
+class RigParams:
+    """A manhole rig's steady exchange tests (Rubinato et al. 2017): one run per test of ``scenario`` in
+    ``reference_file`` (columns ``q_e_lps``, ``h_p_m``, ``re_p``), each with the pipe discharge
+    V·π D²/4 (V = Re_p ν / D, ``pipe_diameter_m`` D, ``nu_m2_s`` ν) at the inlet ``inlet`` and the
+    measured head h_p at the outlet ``outlet`` (indices of the case's [[open_boundary]] entries) and in
+    the fluid blocks ``pipe_fluids``. The exchange discharge is averaged over t ∈ ``window`` [s];
+    water above ``crest_m`` [m] outside the manhole's column (``manhole_center`` [x, y],
+    ``manhole_diameter_m``) has left the sewer. ``head_gauges`` are point gauges in the pipe
+    whose pressure is reported as a head above the invert (z = 0)."""
+
+    reference_file: str
+    reference_label: str
+    scenario: str
+    crest_m: float
+    pipe_diameter_m: float
+    manhole_diameter_m: float
+    manhole_center: tuple[float, float] = (0.0, 0.0)
+    nu_m2_s: float = 1.0e-6
+    window: tuple[float, float] = (2.0, 4.0)
+    inlet: int = 0
+    outlet: int = 1
+    pipe_fluids: tuple[int, ...] = (0, 1)
+    head_gauges: tuple[str, ...] = ()
+    orifice_coefficient: float = 0.16  #: the paper's calibrated C_o of S4, drawn for context
+
+    def reference_files(self, times) -> list[str]:
+        return [self.reference_file]
+
+
 ProblemParams = Union[ProfileParams, JetParams, SurgeParams, HydrostaticParams, GaugeParams, ChannelParams,
-                      ImpactParams]
-P = TypeVar("P", ProfileParams, JetParams, SurgeParams, HydrostaticParams, GaugeParams, ChannelParams, ImpactParams)
+                      ImpactParams, RigParams]
+P = TypeVar("P", ProfileParams, JetParams, SurgeParams, HydrostaticParams, GaugeParams, ChannelParams, ImpactParams,
+            RigParams)
+
+
+@dataclass(frozen=True)
+class Member:
+    """One run of a problem made of several (a rig's tests): run into ``<run_dir>/<name>`` with ``overrides``
+    (``--set`` strings) after the problem's own."""
+
+    name: str
+    overrides: tuple[str, ...] = ()
 
 
 # --------------------------------------------------------------------------- the problem
@@ -246,6 +287,12 @@ class Problem:
     notes: tuple[str, ...] = ()
     color_by: str = "speed"
     skip_reason: str | None = None
+    members: tuple[Member, ...] = ()  #: several runs (each into run_dir/<name>), scored together
+
+    def run_dirs(self, run_dir: Path) -> list[Path]:
+        """The run folders of the problem under ``run_dir``: itself, or one per member."""
+        run_dir = Path(run_dir)
+        return [run_dir / m.name for m in self.members] if self.members else [run_dir]
 
     def params_as(self, kind: type[P]) -> P:
         """``params`` as ``kind`` (a default ``kind()`` when the problem has none); TypeError naming
