@@ -243,7 +243,7 @@ RUBINATO_RIG = RigParams(
     crest_m=0.478,
     pipe_diameter_m=0.075,
     manhole_diameter_m=0.24,
-    window=(2.0, 4.0),
+    window=(2.0, 3.0),
     head_gauges=("pipe_up", "pipe_down"),
 )
 

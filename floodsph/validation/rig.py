@@ -23,8 +23,11 @@ from pathlib import Path
 import numpy as np
 
 from floodsph.analysis.references import data_dir
-from floodsph.particles import KIND_FLUID
+from floodsph.particles import KIND_FLUID, KIND_WALL
 from floodsph.validation.figures import REPEAT_COLORS, SPH_COLOR
+
+#: one colour per test in the time-series and pipe panels
+MEMBER_COLORS = ("k", "tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown", "tab:olive")
 from floodsph.validation.gauges import sensor_pressure
 from floodsph.validation.results import Metric, Panel
 from floodsph.validation.runs import (
@@ -105,22 +108,26 @@ def exchange_series(run_dir: Path, crest_m: float, center, radius: float) -> tup
 def pipe_profile(frame: dict, pipe, rho0: float, g: float, dx: float) -> dict[str, np.ndarray]:
     """Along a pipe's axis (a [[wall]] ``pipe``), in slices dx long: s [m] (the slice centres), the
     piezometric head p/(ρ0 g) + z [m] and the mean axial velocity [m/s] of the fluid in the bore
-    (within the radius of the axis; NaN in an empty slice)."""
+    (within the radius of the axis), and ``wall_head`` [m], the head of the pipe's innermost wall layer
+    (radius < r < radius + dx); NaN in an empty slice."""
     perm, (a, b), s0, s1 = pipe.frame()
     pos = frame["position"]
-    fluid = (frame["kind"] == KIND_FLUID) & (np.hypot(pos[:, perm[0]] - a, pos[:, perm[1]] - b) < pipe.radius)
-    along = pos[fluid, perm[2]]
+    r = np.hypot(pos[:, perm[0]] - a, pos[:, perm[1]] - b)
     edges = np.arange(s0, s1 + 0.5 * dx, dx)
-    k = np.digitize(along, edges) - 1
     n = len(edges) - 1
-    ok = (k >= 0) & (k < n)
-    count = np.bincount(k[ok], minlength=n).astype(float)
-    head = frame["pressure"][fluid] / (rho0 * g) + pos[fluid, -1]
-    speed = frame["velocity"][fluid, perm[2]]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return {"s": 0.5 * (edges[1:] + edges[:-1]),
-                "head": np.bincount(k[ok], weights=head[ok], minlength=n) / count,
-                "velocity": np.bincount(k[ok], weights=speed[ok], minlength=n) / count}
+    head = frame["pressure"] / (rho0 * g) + pos[:, -1]
+
+    def slice_mean(select: np.ndarray, values: np.ndarray) -> np.ndarray:
+        k = np.digitize(pos[select, perm[2]], edges) - 1
+        ok = (k >= 0) & (k < n)
+        count = np.bincount(k[ok], minlength=n).astype(float)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.bincount(k[ok], weights=values[select][ok], minlength=n) / count
+
+    bore = (frame["kind"] == KIND_FLUID) & (r < pipe.radius)
+    lining = (frame["kind"] == KIND_WALL) & (r > pipe.radius) & (r < pipe.radius + dx)
+    return {"s": 0.5 * (edges[1:] + edges[:-1]), "head": slice_mean(bore, head),
+            "velocity": slice_mean(bore, frame["velocity"][:, perm[2]]), "wall_head": slice_mean(lining, head)}
 
 
 def outlet_discharge(run_dir: Path, zone: str, window: tuple[float, float], rho0: float) -> float:
@@ -180,6 +187,24 @@ def score_rig(run_dir: Path, problem: Problem, n: int = N_STATIONS):
             use = (level["time_s"] >= prm.window[0]) & (level["time_s"] <= prm.window[1])
             if use.any():
                 heads.append(f"manhole level {float(np.nanmean(level['eta_m'][use])):.4f} m")
+        pipe = next((w for w in cfg.wall if w.shape == "pipe"), None)
+        last = [(t, path) for _, t, path in frames(member_dir) if t <= prm.window[1] + FRAME_TOL_S]
+        if pipe is not None and last:
+            prof = pipe_profile(read_frame(last[-1][1]), pipe, float(cfg.physics.rho0), g, dx)
+            colour = MEMBER_COLORS[i % len(MEMBER_COLORS)]
+            profile_lines.append({"x": prof["s"], "y": prof["head"], "label": f"SPH {test['name']} water",
+                                  "color": colour, "lw": 1.0})
+            wet = np.isfinite(prof["head"])  # the walls beside water (those behind a buffer touch none)
+            profile_lines.append({"x": prof["s"], "y": np.where(wet, prof["wall_head"], np.nan),
+                                  "label": f"SPH {test['name']} wall",
+                                  "color": colour, "lw": 0.8, "ls": "--"})
+            down = (prof["s"] > 0.5 * prm.manhole_diameter_m) & np.isfinite(prof["head"]) & np.isfinite(prof["wall_head"])
+            if down.any():
+                heads.append(f"downstream pipe water {float(np.mean(prof['head'][down])):.3f} m at "
+                             f"{float(np.mean(prof['velocity'][down])):.2f} m/s, its wall lining "
+                             f"{float(np.mean(prof['wall_head'][down])):.3f} m (t = {last[-1][0]:g} s)")
+            speed_lines.append({"x": prof["s"], "y": prof["velocity"], "label": f"SPH {test['name']}",
+                                "color": colour, "lw": 1.0})
         err = 100.0 * (q_mean - test["q_e"]) / test["q_e"]
         rows.append((test, q_mean, q_law))
         metrics.append(Metric(
@@ -192,15 +217,7 @@ def score_rig(run_dir: Path, problem: Problem, n: int = N_STATIONS):
                     f"law C_o = {prm.orifice_coefficient:g}: {1e3 * q_law:.3g} l/s; means: "
                     + (", ".join(heads) if heads else "not recorded"))))
         series_lines.append({"x": t_mid, "y": 1e3 * q, "label": f"SPH {test['name']}",
-                             "color": REPEAT_COLORS[i % len(REPEAT_COLORS)], "lw": 1.0})
-        pipe = next((w for w in cfg.wall if w.shape == "pipe"), None)
-        last = [(t, path) for _, t, path in frames(member_dir) if t <= prm.window[1] + FRAME_TOL_S]
-        if pipe is not None and last:
-            prof = pipe_profile(read_frame(last[-1][1]), pipe, float(cfg.physics.rho0), g, dx)
-            profile_lines.append({"x": prof["s"], "y": prof["head"], "label": f"SPH {test['name']}",
-                                  "color": REPEAT_COLORS[i % len(REPEAT_COLORS)], "lw": 1.0})
-            speed_lines.append({"x": prof["s"], "y": prof["velocity"], "label": f"SPH {test['name']}",
-                                "color": REPEAT_COLORS[i % len(REPEAT_COLORS)], "lw": 1.0})
+                             "color": MEMBER_COLORS[i % len(MEMBER_COLORS)], "lw": 1.0})
     panels = []
     if rows:
         errs = [abs(q - t["q_e"]) / t["q_e"] for t, q, _ in rows if math.isfinite(q)]

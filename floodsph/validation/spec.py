@@ -234,7 +234,7 @@ class RigParams:
     manhole_diameter_m: float
     manhole_center: tuple[float, float] = (0.0, 0.0)
     nu_m2_s: float = 1.0e-6
-    window: tuple[float, float] = (2.0, 4.0)
+    window: tuple[float, float] = (2.0, 3.0)
     inlet: int = 0
     outlet: int = 1
     pipe_fluids: tuple[int, ...] = (0, 1)
