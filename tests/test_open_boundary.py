@@ -230,8 +230,9 @@ def test_backflow_into_an_inlet_leaves_the_domain_and_keeps_the_buffer_lattice()
 
 
 def test_walls_lining_a_buffer_carry_its_density():
-    """Wall particles behind the boundary line and within 2h of the opening take the zone's mean
-    buffer density (the walls of the inlet pipe carry the buffer's pressure); other walls keep theirs."""
+    """Wall particles behind the boundary line, at most the buffer's depth plus 2h behind it and within 2h
+    of the opening, take the zone's mean buffer density (the walls of the inlet pipe carry the buffer's
+    pressure); other walls keep theirs."""
     from floodsph.physics.open_bc import set_lining_wall_density
     from floodsph.physics.zones import pack_zones
 
@@ -248,7 +249,7 @@ def test_walls_lining_a_buffer_carry_its_density():
                             a.width, 2.0 * h, a.tangent2, a.shape, a.half_a, a.half_b)
     x, z = p.pos[:n, 0], p.pos[:n, 1]
     width = case.zones[0].width
-    lining = wall & (z < 0.0) & (z >= -width) & (x >= 0.25 - 2 * h) & (x <= 0.35 + 2 * h)
+    lining = wall & (z < 0.0) & (z >= -width - 2 * h) & (x >= 0.25 - 2 * h) & (x <= 0.35 + 2 * h)
     assert lining.sum() >= 2 * case.zones[0].layers  # both sides of the slot
     np.testing.assert_allclose(p.rho[:n][lining], 1006.0)
     np.testing.assert_array_equal(p.rho[:n][wall & ~lining], 1020.0)

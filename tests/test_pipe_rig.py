@@ -176,3 +176,9 @@ def test_the_exchange_discharge_from_the_books_is_the_water_gained_above_the_cre
     expected = np.diff(np.array(above) + removed) / (1000.0 * np.diff(times))
     assert np.allclose(q, expected, rtol=1e-9, atol=1e-12)
     assert q[-1] > 0.0  # the pipe's head pushes water over the crest
+    # the pipe's walls behind the outlet's buffer, which no water reaches, carry the buffer's pressure
+    # instead of climbing without bound as the buffer slides past them
+    last = read_frame(frames(out)[-1][2])
+    behind = (last["kind"] == KIND_WALL) & (last["position"][:, 0] > 0.35)
+    assert behind.sum() > 0
+    assert last["pressure"][behind].max() < 1000.0 * 9.81 * 1.0  # under a 1 m head (h_p = 0.506 m)

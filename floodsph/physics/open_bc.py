@@ -86,10 +86,12 @@ def set_imposed_quantities(pos, vel, rho, kind, zone, n, zone_vel, vel_mode, rho
 @njit(parallel=True, cache=True)
 def set_lining_wall_density(pos, rho, kind, zone, n, origin, tangent, normal, length, width, reach,
                             tangent2, shape, half_a, half_b):
-    """Wall particles lining a buffer (behind the boundary line, within ``reach`` of the opening's
-    ends) take the mean density of that zone's buffer particles: the walls of the inlet/outlet
-    pipe carry the buffer's pressure instead of a density pumped up by buffer particles sliding
-    past (dynamic-boundary walls never fall below ρ0, so that pumping only ratchets up)."""
+    """Wall particles lining a buffer (behind the boundary line, at most the buffer's depth plus
+    ``reach`` behind it, within ``reach`` of the opening's ends) take the mean density of that zone's
+    buffer particles: the walls of the inlet/outlet pipe, those beyond the buffer's far end too, carry
+    the buffer's pressure instead of a density pumped up by buffer particles sliding past
+    (dynamic-boundary walls never fall below ρ0, so that pumping only ratchets up; the walls beyond
+    the buffer's end, which no fluid reaches, would otherwise climb without bound)."""
     nz = origin.shape[0]
     total = np.zeros(nz)
     count = np.zeros(nz)
@@ -104,7 +106,7 @@ def set_lining_wall_density(pos, rho, kind, zone, n, origin, tangent, normal, le
             if count[zi] == 0.0:
                 continue
             d = _zone_coordinate(pos, a, origin, normal, zi)
-            if d < 0.0 and d >= -width[zi]:
+            if d < 0.0 and d >= -(width[zi] + reach):
                 if _in_opening(pos, a, origin, tangent, tangent2, length, shape, half_a, half_b, zi, reach):
                     rho[a] = total[zi] / count[zi]
                     break
