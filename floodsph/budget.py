@@ -78,8 +78,8 @@ def _pipe_length_in_shaft(pipe, shaft) -> float:
     perm, (a, b), s0, s1 = pipe.frame()
     if perm[2] == 2 or not shaft.z_min <= b <= shaft.z_max:
         return 0.0
-    across = shaft.center[perm[0]] if perm[0] < 2 else 0.0  # the shaft's axis in the pipe's horizontal cross axis
-    along = shaft.center[perm[2]]
+    # a horizontal pipe's frame is (its horizontal cross axis, z, its axis): the shaft's axis in those
+    across, along = shaft.center[perm[0]], shaft.center[perm[2]]
     d = abs(a - across)
     if d >= shaft.radius:
         return 0.0

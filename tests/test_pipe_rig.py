@@ -159,8 +159,8 @@ def test_the_exchange_discharge_from_the_books_is_the_water_gained_above_the_cre
     out = tmp_path / "rig"
     run_case("rubinato-manhole", out=out, dx=0.03, progress=False, log=lambda *a: None,
              overrides=["physics.c0=25", "time.t_end=0.6", "time.output_interval=0.2"])
-    t_mid, q = exchange_series(out, 0.478, (0.0, 0.0), 0.12)
-    assert t_mid.size == 3 and np.all(np.isfinite(q))
+    t, q = exchange_series(out, 0.478, (0.0, 0.0), 0.12)
+    assert t.size == 4 and q.size == 3 and np.all(np.isfinite(q))
     # independent of the books: the growth of the fluid on the floodplain (above the crest, outside the
     # manhole's column) plus the mass removed, per frame
     book = mass_balance(out)
@@ -172,6 +172,7 @@ def test_the_exchange_discharge_from_the_books_is_the_water_gained_above_the_cre
         above.append(float(fr["mass"][plain].sum()))
         assert above[-1] == pytest.approx(float(fr["mass"][fluid].sum()) - sewer_mass(fr, 0.478, (0.0, 0.0), 0.12))
     times = np.array([t for _, t, _ in frames(out)])
+    np.testing.assert_array_equal(t, times)  # every frame has its mass-balance row
     removed = np.interp(times, book["time_s"], book["mass_removed_kg"])
     expected = np.diff(np.array(above) + removed) / (1000.0 * np.diff(times))
     assert np.allclose(q, expected, rtol=1e-9, atol=1e-12)

@@ -165,11 +165,8 @@ def _in_region(cfg: CaseConfig, i: int, pos: np.ndarray) -> np.ndarray:
     f = cfg.fluid[i]
     if isinstance(f, FluidBox):
         return geo.inside_box(pos, f.min, f.max, -geo.TOL * cfg.particles.dx)
-    if isinstance(f, FluidCylinder):
-        return geo.in_cylinder(pos, f.center, f.radius, f.z_min, f.z_max, geo.TOL * cfg.particles.dx)
-    if isinstance(f, FluidPipe):
-        perm, c, s0, s1 = f.frame()
-        return geo.in_cylinder(geo.to_local(pos, perm), c, f.radius, s0, s1, geo.TOL * cfg.particles.dx)
+    if isinstance(f, (FluidCylinder, FluidPipe)):
+        return _in_cylinder_space(f, pos, cfg.particles.dx)
     if f.y is not None:
         tol = geo.TOL * cfg.particles.dx
         return geo.in_polygon(pos[:, [0, 2]], f.vertices) & (pos[:, 1] > f.y[0] + tol) & (pos[:, 1] < f.y[1] - tol)
@@ -198,17 +195,18 @@ def _in_wall(cfg: CaseConfig, j: int, pos: np.ndarray) -> np.ndarray:
             inside = geo.in_cylinder_band(geo.to_local(pos, perm), c, w.radius, s0, s1, band, False, dx)
         for k in range(len(cfg.wall)):
             if k != j and isinstance(cfg.wall[k], (WallCylinder, WallPipe)):
-                inside &= ~_in_shell_interior(cfg.wall[k], pos, dx)
+                inside &= ~_in_cylinder_space(cfg.wall[k], pos, dx)
         return inside
     return geo.in_segment_band(pos, w.start, w.end, w.normal, band, dx)
 
 
-def _in_shell_interior(w, pos: np.ndarray, dx: float) -> np.ndarray:
-    """Mask of points strictly inside (by 1e-6·dx) the fluid space of a cylindrical shell or pipe ``w``."""
-    if isinstance(w, WallCylinder):
-        return geo.in_cylinder(pos, w.center, w.radius, w.z_min, w.z_max, geo.TOL * dx)
-    perm, c, s0, s1 = w.frame()
-    return geo.in_cylinder(geo.to_local(pos, perm), c, w.radius, s0, s1, geo.TOL * dx)
+def _in_cylinder_space(shape, pos: np.ndarray, dx: float) -> np.ndarray:
+    """Mask of points strictly inside (by 1e-6·dx) a circular cylinder: a vertical one (fluid or shell,
+    ``center``, ``z_min``, ``z_max``) or a pipe along any axis (fluid or shell, in its frame)."""
+    if isinstance(shape, (FluidCylinder, WallCylinder)):
+        return geo.in_cylinder(pos, shape.center, shape.radius, shape.z_min, shape.z_max, geo.TOL * dx)
+    perm, c, s0, s1 = shape.frame()
+    return geo.in_cylinder(geo.to_local(pos, perm), c, shape.radius, s0, s1, geo.TOL * dx)
 
 
 def zone_geometry(cfg: CaseConfig, i: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, int, float]:
@@ -365,7 +363,7 @@ def build_case(cfg: CaseConfig) -> Case:
     for j in shells:
         for k in shells:
             if k != j:
-                walls[j] = walls[j][~_in_shell_interior(cfg.wall[k], walls[j], dx)]
+                walls[j] = walls[j][~_in_cylinder_space(cfg.wall[k], walls[j], dx)]
     buffers = [buffer_positions(cfg, i) for i in range(len(cfg.open_boundary))]
     _check(cfg, fluids, walls, buffers)
 

@@ -315,12 +315,13 @@ class _PipeGeometry(_Model):
         perm = [k for k in range(3) if k != axis] + [axis]
         return perm, [self.start[perm[0]], self.start[perm[1]]], self.start[axis], self.end[axis]
 
-    def bounds(self) -> tuple[list[float], list[float]]:
-        """Bounding box (lower, upper corner) in m of the inner cylinder."""
+    def bounds(self, pad: float = 0.0) -> tuple[list[float], list[float]]:
+        """Bounding box (lower, upper corner) in m of the inner cylinder, its radius grown by ``pad`` [m]
+        (a wall's layers) across the axis, not along it."""
         perm, c, s0, s1 = self.frame()
+        r = self.radius + pad
         lo, hi = [0.0] * 3, [0.0] * 3
-        for k, (a, b) in zip(perm, ((c[0] - self.radius, c[0] + self.radius), (c[1] - self.radius, c[1] + self.radius),
-                                    (s0, s1))):
+        for k, (a, b) in zip(perm, ((c[0] - r, c[0] + r), (c[1] - r, c[1] + r), (s0, s1))):
             lo[k], hi[k] = a, b
         return lo, hi
 
@@ -912,7 +913,7 @@ FluidBlock = Annotated[Union[FluidBox, FluidPolygon, FluidCylinder, FluidPipe], 
 Wall = Annotated[Union[WallBox, WallSegment, WallBlock, WallPlate, WallCylinder, WallPipe],
                  Field(discriminator="shape")]
 #: the shapes that need a 3D domain
-THREE_D_SHAPES = (FluidCylinder, WallPlate, WallCylinder)
+THREE_D_SHAPES = (FluidCylinder, FluidPipe, WallPlate, WallCylinder, WallPipe)
 Gauge = Annotated[Union[SurfaceGauge, PointGauge], Field(discriminator="kind")]
 
 
@@ -1022,12 +1023,7 @@ def wall_band(cfg: CaseConfig, j: int) -> tuple[list[float], list[float]]:
         (x, y), r = w.center, w.radius + t
         return [x - r, y - r, w.z_min - (t if w.bottom else 0.0)], [x + r, y + r, w.z_max]
     if isinstance(w, WallPipe):
-        perm, (a, b), s0, s1 = w.frame()
-        lo, hi = [0.0] * 3, [0.0] * 3
-        r = w.radius + t
-        for k, (u, v) in zip(perm, ((a - r, a + r), (b - r, b + r), (s0, s1))):
-            lo[k], hi[k] = u, v
-        return lo, hi
+        return w.bounds(pad=t)
     pts = [w.start, w.end] + [[p - t * n for p, n in zip(q, w.normal)] for q in (w.start, w.end)]
     return [min(p[i] for p in pts) for i in range(len(w.start))], [max(p[i] for p in pts) for i in range(len(w.start))]
 
@@ -1072,7 +1068,7 @@ def _problems(cfg: CaseConfig) -> list[tuple[str, str]]:
         ok = need(f"{p}.velocity", f.velocity)
         if isinstance(f, FluidBox):
             ok = need(f"{p}.min", f.min) and ok
-        elif isinstance(f, (FluidCylinder, FluidPipe)):
+        elif isinstance(f, THREE_D_SHAPES):
             if d != 3:
                 out.append((p, f"{f.shape} blocks need a 3D domain"))
                 ok = False
@@ -1092,7 +1088,7 @@ def _problems(cfg: CaseConfig) -> list[tuple[str, str]]:
             ok = need(f"{p}.min", w.min)
             if not w.floor and d != 3:
                 out.append((f"{p}.floor", "a box without its floor needs a 3D domain (in 2D use segment walls)"))
-        elif isinstance(w, (WallPlate, WallCylinder, WallPipe)):
+        elif isinstance(w, THREE_D_SHAPES):
             ok = d == 3
             if not ok:
                 out.append((p, f"{w.shape} walls need a 3D domain"))

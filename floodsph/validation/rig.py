@@ -82,9 +82,9 @@ def sewer_mass(frame: dict, crest_m: float, center, radius: float) -> float:
 
 
 def exchange_series(run_dir: Path, crest_m: float, center, radius: float) -> tuple[np.ndarray, np.ndarray]:
-    """(t_mid [s], Q_e [m³/s]) between consecutive frames of a run (module docstring; the manhole of
-    ``radius`` [m] at ``center``, crest at ``crest_m``); empty if the run has fewer than two frames with
-    mass-balance rows."""
+    """(t [s], Q_e [m³/s]): the times of the run's frames that have a mass-balance row, and Q_e over each
+    interval between two of them (one value fewer; module docstring; the manhole of ``radius`` [m] at
+    ``center``, crest at ``crest_m``); empty if there are fewer than two such frames."""
     cfg = read_config(run_dir)
     rho0 = float(cfg.physics.rho0)
     book = mass_balance(run_dir)
@@ -102,7 +102,7 @@ def exchange_series(run_dir: Path, crest_m: float, center, radius: float) -> tup
     t = np.array([a for a, _ in times])
     n = np.array([b for _, b in times])
     m = np.array(below)
-    return 0.5 * (t[1:] + t[:-1]), (np.diff(n) - np.diff(m)) / (rho0 * np.diff(t))
+    return t, (np.diff(n) - np.diff(m)) / (rho0 * np.diff(t))
 
 
 def pipe_profile(frame: dict, pipe, rho0: float, g: float, dx: float) -> dict[str, np.ndarray]:
@@ -143,9 +143,9 @@ def outlet_discharge(run_dir: Path, zone: str, window: tuple[float, float], rho0
     return float(np.interp(t1, book["time_s"], net) - np.interp(t0, book["time_s"], net)) / (rho0 * (t1 - t0))
 
 
-def window_mean(t_mid: np.ndarray, q: np.ndarray, t_edges: np.ndarray, window: tuple[float, float]) -> float:
+def window_mean(t_edges: np.ndarray, q: np.ndarray, window: tuple[float, float]) -> float:
     """Time-weighted mean of a piecewise-constant series (values ``q`` over the intervals between
-    ``t_edges``, midpoints ``t_mid``) over the intervals inside ``window``; NaN if none is."""
+    ``t_edges``) over the intervals inside ``window``; NaN if none is."""
     dt = np.diff(t_edges)
     use = (t_edges[:-1] >= window[0] - FRAME_TOL_S) & (t_edges[1:] <= window[1] + FRAME_TOL_S)
     return float(np.sum(q[use] * dt[use]) / np.sum(dt[use])) if use.any() else float("nan")
@@ -166,13 +166,11 @@ def score_rig(run_dir: Path, problem: Problem, n: int = N_STATIONS):
             continue
         cfg = read_config(member_dir)
         g, dx = gravity_magnitude(cfg), float(cfg.particles.dx)
-        edges = np.array([t for _, t, _ in frames(member_dir)])
-        t_mid, q = exchange_series(member_dir, prm.crest_m, prm.manhole_center, 0.5 * prm.manhole_diameter_m)
-        edges = edges[:len(q) + 1]
-        q_mean = window_mean(t_mid, q, edges, prm.window)
+        edges, q = exchange_series(member_dir, prm.crest_m, prm.manhole_center, 0.5 * prm.manhole_diameter_m)
+        q_mean = window_mean(edges, q, prm.window)
         half = 0.5 * (prm.window[0] + prm.window[1])
-        q_first = window_mean(t_mid, q, edges, (prm.window[0], half))
-        q_second = window_mean(t_mid, q, edges, (half, prm.window[1]))
+        q_first = window_mean(edges, q, (prm.window[0], half))
+        q_second = window_mean(edges, q, (half, prm.window[1]))
         q_law = prm.orifice_coefficient * area * math.sqrt(2.0 * g * max(test["h_p"] - prm.crest_m, 0.0))
         heads = []
         for gauge in prm.head_gauges:
@@ -216,7 +214,7 @@ def score_rig(run_dir: Path, problem: Problem, n: int = N_STATIONS):
                     f"{1e3 * (test['q_pipe'] - test['q_e']):.3g} l/s), h_p = {test['h_p']:g} m (h_p − Z = {100 * (test['h_p'] - prm.crest_m):.1f} cm); orifice "
                     f"law C_o = {prm.orifice_coefficient:g}: {1e3 * q_law:.3g} l/s; means: "
                     + (", ".join(heads) if heads else "not recorded"))))
-        series_lines.append({"x": t_mid, "y": 1e3 * q, "label": f"SPH {test['name']}",
+        series_lines.append({"x": 0.5 * (edges[1:] + edges[:-1]), "y": 1e3 * q, "label": f"SPH {test['name']}",
                              "color": MEMBER_COLORS[i % len(MEMBER_COLORS)], "lw": 1.0})
     panels = []
     if rows:
