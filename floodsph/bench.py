@@ -40,24 +40,28 @@ def scaled_case(particles: int, overrides=(), dim: int = 2):
 
 
 def run_bench(particles: int = 20000, steps: int = 200, overrides=(), pair_loop: str = "symmetric",
-              dim: int = 2) -> dict:
+              dim: int = 2, backend: str = "cpu", precision: str = "float64") -> dict:
     """Time ``steps`` steps (cell list + two force evaluations + health check each).
 
     ``pair_loop`` = "gather" times the straightforward reference pair loop instead; ``dim`` = 3 the
-    3D dam break.
+    3D dam break; ``backend`` = "cuda" the CUDA backend (``precision`` its float type), whose device is
+    then named in the result (or, without one, why the bench ran on the CPU).
     """
     case = scaled_case(particles, overrides, dim)
-    sim = Simulation(case, pair_loop=pair_loop)
+    sim = Simulation(case, pair_loop=pair_loop, backend=backend, precision=precision)
+    sim.prepare()
     t0 = time.perf_counter()
     _step(sim)  # JIT compile or cache load
     warmup_s = time.perf_counter() - t0
     t0 = time.perf_counter()
     particle_steps = fluid_steps = 0
+    fluid = sim.particles.count(KIND_FLUID)  # the dry dam break neither gains nor loses particles
     for _ in range(steps):
-        particle_steps += sim.particles.n
-        fluid_steps += sim.particles.count(KIND_FLUID)
+        particle_steps += sim.n_live
+        fluid_steps += fluid
         _step(sim)
     wall = time.perf_counter() - t0
+    sim.pull()
     pss = particle_steps / wall
     return {
         "case": BENCH_CASE if dim == 2 else f"{BENCH_CASE} (3D)",
@@ -75,7 +79,11 @@ def run_bench(particles: int = 20000, steps: int = 200, overrides=(), pair_loop:
         "threads": numba.get_num_threads(),
         "warmup_s": warmup_s,
         "density_diffusion": case.constants.density_diffusion,
-        "pair_loop": pair_loop,
+        "pair_loop": pair_loop if sim.backend == "cpu" else "gather (one thread per particle)",
+        "backend": sim.backend,
+        "device": sim.backend_note if sim.backend == "cuda" else "",
+        **({"backend_note": sim.backend_note} if sim.backend == "cpu" and sim.backend_note else {}),
+        "precision": precision if sim.backend == "cuda" else "float64",
         "simulated_time_s": sim.time,
         "memory_per_particle_bytes": memory_per_particle(sim),
     }
@@ -85,12 +93,12 @@ DEFAULT_SCALING = (10_000, 30_000, 100_000, 300_000, 1_000_000)
 
 
 def run_scaling(sizes=DEFAULT_SCALING, particle_steps: float = 2e7, overrides=(), pair_loop: str = "symmetric",
-                dim: int = 2) -> list[dict]:
+                dim: int = 2, backend: str = "cpu", precision: str = "float64") -> list[dict]:
     """:func:`run_bench` over a range of particle counts, each for about ``particle_steps`` work."""
     rows = []
     for n in sizes:
         steps = int(max(10, min(500, particle_steps / n)))
-        r = run_bench(int(n), steps, overrides, pair_loop, dim)
+        r = run_bench(int(n), steps, overrides, pair_loop, dim, backend, precision)
         r["wall_per_step_s"] = r["wall_time_s"] / steps
         rows.append(r)
     return rows
@@ -130,6 +138,6 @@ def _step(sim: Simulation) -> None:
     dt = sim.step(math.inf)
     sim.time += dt
     sim.stats.steps += 1
-    problem = sim.health.check(sim.particles, sim.time, sim.stats.steps)
+    problem = sim._check_health(sim.time, sim.stats.steps)
     if problem is not None:
         raise RuntimeError(f"benchmark run went unstable: {problem}")

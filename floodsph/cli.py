@@ -75,8 +75,9 @@ def _cmd_run(args) -> int:
     from .output.run_folder import RunFolderError
     from .runner import run_case
 
+    overrides = list(args.set or ()) + ([f'physics.backend="{args.backend}"'] if args.backend else [])
     return _run_reporting(lambda: run_case(args.case, out=args.out, dx=args.dx, t_end=args.t_end,
-                                           overrides=args.set or (), progress=not args.no_progress,
+                                           overrides=overrides, progress=not args.no_progress,
                                            overwrite=args.overwrite, limits=_limits(args), log=log_line,
                                            profile=args.profile),
                           bad_input=(RunFolderError, SewerNetworkError))
@@ -87,7 +88,8 @@ def _cmd_resume(args) -> int:
     from .runner import resume_run
 
     return _run_reporting(lambda: resume_run(args.run_dir, t_end=args.t_end, progress=not args.no_progress,
-                                             limits=_limits(args), log=log_line, profile=args.profile),
+                                             limits=_limits(args), log=log_line, profile=args.profile,
+                                             backend=args.backend),
                           bad_input=(ValueError, SewerNetworkError))
 
 
@@ -190,7 +192,8 @@ def _cmd_bench(args) -> int:
     if args.scaling:
         from .bench import run_scaling, write_scaling
 
-        rows = run_scaling(overrides=overrides, pair_loop=args.pair_loop, dim=args.dim)
+        rows = run_scaling(overrides=overrides, pair_loop=args.pair_loop, dim=args.dim, backend=args.backend,
+                           precision=args.precision)
         for r in rows:
             print(f"{r['particles']:>9d} particles  {r['steps']:>4d} steps  {r['wall_per_step_s'] * 1e3:9.2f} ms/step  "
                   f"{r['particle_steps_per_s'] / 1e6:6.3f} M particle-steps/s  {r['memory_per_particle_bytes']:.0f} B/particle")
@@ -203,7 +206,8 @@ def _cmd_bench(args) -> int:
     if not lo <= args.particles <= hi:
         print(f"error: --particles {args.particles}: the bench takes {lo} to {hi:,} particles", file=sys.stderr)
         return EXIT_BAD_INPUT
-    result = run_bench(args.particles, args.steps, overrides=overrides, pair_loop=args.pair_loop, dim=args.dim)
+    result = run_bench(args.particles, args.steps, overrides=overrides, pair_loop=args.pair_loop, dim=args.dim,
+                       backend=args.backend, precision=args.precision)
     print(f"case                   {result['case']}")
     print(f"particles              {result['particles']}")
     print(f"steps                  {result['steps']}")
@@ -212,6 +216,11 @@ def _cmd_bench(args) -> int:
     print(f"force evaluations/s    {result['force_evaluations_per_s'] / 1e6:.3f} M")
     print(f"fluid particle-steps/s {result['fluid_particle_steps_per_s'] / 1e6:.3f} M  "
           f"(fluid {100 * result['fluid_fraction']:.0f} % of the particles)")
+    print(f"backend                {result['backend']}" + (f" ({result['device']})" if result["device"] else ""))
+    if result.get("backend_note"):
+        print(f"note                   {result['backend_note']}")
+    if result["backend"] == "cuda":
+        print(f"precision              {result['precision']}")
     print(f"threads                {result['threads']}")
     print(f"density diffusion      {result['density_diffusion']}")
     print(f"pair loop              {result['pair_loop']}")
@@ -248,6 +257,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--t-end", type=positive_float, help="override time.t_end [s]")
     r.add_argument("--set", action="append", metavar="KEY=VALUE", help="override any field, e.g. physics.alpha=0.05")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
+    r.add_argument("--backend", choices=("cpu", "cuda"),
+                   help="override physics.backend: cpu (Numba threads) or cuda (an NVIDIA GPU, docs/gpu.md)")
     r.add_argument("--overwrite", action="store_true",
                    help="write into a non-empty folder floodsph did not write (its files are kept; "
                         "refused if one is where a product goes)")
@@ -260,6 +271,7 @@ def build_parser() -> argparse.ArgumentParser:
     rs.add_argument("run_dir", type=Path, help="run folder written by 'floodsph run'")
     rs.add_argument("--t-end", type=positive_float, help="run on to this time [s] instead of the run's own t_end")
     rs.add_argument("--no-progress", action="store_true", help="no progress bar")
+    rs.add_argument("--backend", choices=("cpu", "cuda"), help="run the rest on this backend instead of the run's own")
     rs.add_argument("--profile", action="store_true",
                     help="time every phase of the step and print the table at the end (also in summary.json)")
     _add_budget_flags(rs)
@@ -299,6 +311,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="2 (default) or 3: the dam break extruded 0.146 m along y, DBC walls")
     b.add_argument("--pair-loop", choices=("symmetric", "gather"), default="symmetric",
                    help="pair loop to time: each pair once (default) or the gather reference path")
+    b.add_argument("--backend", choices=("cpu", "cuda"), default="cpu",
+                   help="cpu (default) or cuda: the whole step on an NVIDIA GPU (the device is named in the output)")
+    b.add_argument("--precision", choices=("float64", "float32"), default="float64",
+                   help="the CUDA backend's particle arrays (default float64)")
     b.add_argument("--json", type=output_file, help="also write the results to this JSON file")
     b.add_argument("--scaling", action="store_true",
                    help="run 1e4, 3e4, 1e5, 3e5 and 1e6 particles and write a CSV and a log-log PNG")

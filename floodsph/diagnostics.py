@@ -36,41 +36,54 @@ def classify_particles(pos, vel, rho, kind, mass, n, lo, hi, rho_lo, rho_hi, rem
     Returns (count failing, count removed outside the box, count removed out of the density bounds,
     removed mass [kg/m in 2D]).
     """
-    dim = pos.shape[1]
     bad = 0
     n_outside = 0
     n_density = 0
     removed = 0.0
     for a in prange(n):
-        code = PROBLEM_NONE
-        if kind[a] == KIND_DEAD:
-            problem[a] = code
-            continue
-        ok = math.isfinite(rho[a])
-        outside = False
-        for k in range(dim):
-            ok = ok and math.isfinite(pos[a, k]) and math.isfinite(vel[a, k])
-            outside = outside or pos[a, k] < lo[k] or pos[a, k] > hi[k]
-        if not ok:
-            code = PROBLEM_NAN
-        elif kind[a] == KIND_FLUID and rho[a] < rho_lo:
-            code = PROBLEM_DENSITY_LOW
-        elif kind[a] == KIND_FLUID and rho[a] > rho_hi:
-            code = PROBLEM_DENSITY_HIGH
-        elif outside:
-            code = PROBLEM_OUTSIDE
-        if remove and code != PROBLEM_NONE and code != PROBLEM_NAN and kind[a] == KIND_FLUID:
-            if outside:
-                n_outside += 1
-            else:
-                n_density += 1
-            removed += mass[a]
-            kind[a] = KIND_DEAD
-            code = PROBLEM_NONE
+        code, why = classify_particle(a, pos, vel, rho, kind, lo, hi, rho_lo, rho_hi, remove)
         problem[a] = code
         if code != PROBLEM_NONE:
             bad += 1
+        if why == REMOVED_OUTSIDE:
+            n_outside += 1
+        if why == REMOVED_DENSITY:
+            n_density += 1
+        if why != REMOVED_NONE:
+            removed += mass[a]
     return bad, n_outside, n_density, removed
+
+
+#: why :func:`classify_particle` removed a particle
+REMOVED_NONE = 0
+REMOVED_OUTSIDE = 1
+REMOVED_DENSITY = 2
+
+
+@njit(inline="always", cache=True)
+def classify_particle(a, pos, vel, rho, kind, lo, hi, rho_lo, rho_hi, remove):
+    """(problem code, REMOVED_*) of particle ``a`` by the rules of :func:`classify_particles`; a removed
+    particle is marked dead here. Written once for the CPU loop and the CUDA kernel."""
+    if kind[a] == KIND_DEAD:
+        return PROBLEM_NONE, REMOVED_NONE
+    ok = math.isfinite(rho[a])
+    outside = False
+    for k in range(pos.shape[1]):
+        ok = ok and math.isfinite(pos[a, k]) and math.isfinite(vel[a, k])
+        outside = outside or pos[a, k] < lo[k] or pos[a, k] > hi[k]
+    code = PROBLEM_NONE
+    if not ok:
+        code = PROBLEM_NAN
+    elif kind[a] == KIND_FLUID and rho[a] < rho_lo:
+        code = PROBLEM_DENSITY_LOW
+    elif kind[a] == KIND_FLUID and rho[a] > rho_hi:
+        code = PROBLEM_DENSITY_HIGH
+    elif outside:
+        code = PROBLEM_OUTSIDE
+    if remove and code != PROBLEM_NONE and code != PROBLEM_NAN and kind[a] == KIND_FLUID:
+        kind[a] = KIND_DEAD
+        return PROBLEM_NONE, REMOVED_OUTSIDE if outside else REMOVED_DENSITY
+    return code, REMOVED_NONE
 
 
 @dataclass

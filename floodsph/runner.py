@@ -111,7 +111,8 @@ def _check_coupling(cfg) -> None:
 
 
 def resume_run(run_dir: Path, t_end: float | None = None, progress: bool = True, log=print,
-               limits: BudgetLimits | None = None, profile: bool = False) -> tuple[dict, Path]:
+               limits: BudgetLimits | None = None, profile: bool = False,
+               backend: str | None = None) -> tuple[dict, Path]:
     """Continue the run in ``run_dir`` from its last complete frame, to its ``t_end`` or a later one.
 
     The case is the run's own ``config.toml``; the particle state is the frame's (everything the
@@ -123,6 +124,8 @@ def resume_run(run_dir: Path, t_end: float | None = None, progress: bool = True,
     recorded its sha256, still matches it; later damaged frames (a crash mid-write) are skipped,
     with a log line naming them, and rewritten by the resumed run. A folder without a manifest
     (an older floodsph) is resumed without one; with one, the manifest is kept up to date.
+    ``backend`` ("cpu" | "cuda"): run the rest there instead of the run's own physics.backend (both
+    backends step the same state, so a run may change device at a frame).
     Raises ValueError (:class:`RunFolderError` for the folder) if there is nothing to resume and
     :class:`floodsph.budget.BudgetExceeded` if the whole run exceeds ``limits``.
     """
@@ -142,7 +145,8 @@ def resume_run(run_dir: Path, t_end: float | None = None, progress: bool = True,
     if not frames:
         raise RunFolderError(f"{run_dir} holds no complete frames to resume from (frames/frame_*.h5)")
     index, time, path = frames[-1]
-    cfg = load_case_config(config_path, t_end=t_end)
+    cfg = load_case_config(config_path, t_end=t_end,
+                           overrides=[f'physics.backend="{backend}"'] if backend is not None else ())
     if time >= cfg.time.t_end * (1 - 1e-12):
         raise ValueError(f"{run_dir} already reached t_end = {cfg.time.t_end:g} s (last frame at {time:g} s); "
                          "pass a later --t-end to go further")
@@ -221,7 +225,8 @@ def _run(case: Case, run_dir: Path, progress: bool, log, resume=None, manifest=N
             replay = [r for r in read_exchange_csv(exchange_csv) if r["time_s"] <= resume[1] * (1 + 1e-12) + 1e-12]
         coupler = SewerCoupler(case, run_dir, replay=replay, log=log)
         callbacks.append(lambda index, time, particles: write_exchange_csv(run_dir, coupler.rows))
-    sim = Simulation(case, on_frame=callbacks, progress=bar, log=log, profile=profile, coupler=coupler)
+    sim = Simulation(case, on_frame=callbacks, progress=bar, log=log, profile=profile, coupler=coupler,
+                     backend=cfg.physics.backend, precision=cfg.physics.precision)
     if gauges is not None and cfg.time.gauge_interval is not None:
         sim.on_sample.append(lambda time, particles: gauges.record(time, particles, write=False))
     if resuming:

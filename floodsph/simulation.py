@@ -24,6 +24,9 @@ from .profiling import NULL_TIMER, PhaseTimer
 #: built at step start still finds every pair (a particle moves ≪ 1 % of h per half step).
 CELL_MARGIN = 1.02
 
+#: the values of physics.backend
+BACKENDS = ("cpu", "cuda")
+
 
 class SimulationUnstable(RuntimeError):
     """Raised when the health check fails; carries the :class:`Instability` diagnosis."""
@@ -74,10 +77,14 @@ class Simulation:
     the sampling never shortens a step.
     ``coupler``: an exchange with a sewer network (floodsph.coupling.coupler.SewerCoupler) that the time
     loop steps to exactly and calls at each of its exchange times; a stop request then waits for one.
+    ``backend``: "cpu" (default) or "cuda" (the whole step on an NVIDIA GPU, floodsph.cuda; the state comes
+    back to ``particles`` for the frames, gauges, coupling and at the end). Without a usable device the run
+    goes on on the CPU and says why (``backend_note`` in the summary). ``precision``: the CUDA backend's
+    particle arrays, "float64" (default) or "float32".
     """
 
     def __init__(self, case, on_frame=(), progress=None, log=None, extrapolator=None, pair_loop: str = "symmetric",
-                 profile: bool = False, coupler=None):
+                 profile: bool = False, coupler=None, backend: str = "cpu", precision: str = "float64"):
         self.case = case
         self.log = log or (lambda message: None)
         self.constants = case.constants
@@ -126,6 +133,24 @@ class Simulation:
                 extrapolator = BufferExtrapolator(self.rates.kern)
             self.open_bc = OpenBoundaries(zones, c, extrapolator)
             self._spawn_bound = self.open_bc.spawn_bound(self.particles)
+        self.backend = "cpu"
+        self.backend_note = ""
+        self.device = None  #: the floodsph.cuda.stepper.CudaStepper of backend "cuda"
+        self._host_stale = False  #: the device holds a newer state than ``particles``
+        if backend not in BACKENDS:
+            raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
+        if backend == "cuda":
+            from .cuda.runtime import CudaUnavailable
+
+            try:
+                from .cuda.stepper import CudaStepper
+
+                self.device = CudaStepper(self, precision)
+                self.backend = "cuda"
+                self.backend_note = self.device.device_name
+            except CudaUnavailable as exc:
+                self.backend_note = f"{exc}; running on the CPU"
+                self.log(self.backend_note)
 
     def ensure_capacity(self, needed: int) -> None:
         """Grow every particle-sized array (outside the hot loop) so ``needed`` particles fit."""
@@ -173,10 +198,29 @@ class Simulation:
         return (self.sample_interval is not None and bool(self.on_sample)
                 and self.time >= self._next_sample * (1.0 - 1e-12) - 1e-12)
 
+    @property
+    def n_live(self) -> int:
+        """Live particles now (on the device with the CUDA backend)."""
+        return self.device.dev.n if self.device is not None else self.particles.n
+
+    def prepare(self) -> None:
+        """Sort the particles and, with the CUDA backend, put them on the device: what :meth:`run` does
+        first, for callers that drive :meth:`step` themselves (the bench)."""
+        self.cell_list.sort(self.particles, self.scratch)
+        if self.device is not None:
+            self.device.upload(self.particles)
+
+    def pull(self) -> None:
+        """Bring the device's state into ``particles`` (CUDA backend; nothing to do on the CPU)."""
+        if self.device is not None and self._host_stale:
+            self.device.download(self.particles)
+            self._host_stale = False
+
     def _sample(self) -> None:
         """Call the ``on_sample`` callbacks at the current time; the next sample is due at the next multiple
         of the interval after it."""
         t0 = _time.perf_counter()
+        self.pull()
         self.refresh_pressure()
         for callback in self.on_sample:
             callback(self.time, self.particles)
@@ -186,6 +230,7 @@ class Simulation:
 
     def _emit_frame(self) -> None:
         t0 = _time.perf_counter()
+        self.pull()
         self.refresh_pressure()
         p = self.particles
         fluid = p.kind[:p.n] == KIND_FLUID
@@ -206,6 +251,9 @@ class Simulation:
         cell list (sort) → mDBC wall density/velocity at t → buffer quantities at t (the walls
         lining a buffer take its density, over mDBC's) → symplectic step → open-boundary bookkeeping.
         """
+        if self.device is not None:
+            self._host_stale = True
+            return self.device.step(dt_cap, self.time)
         p = self.particles
         timer = self.timer
         if self.open_bc is not None and p.n + self._spawn_bound > p.capacity:
@@ -253,7 +301,7 @@ class Simulation:
         written), so ``floodsph resume`` continues it exactly.
         """
         s = self.stats
-        self.cell_list.sort(self.particles, self.scratch)
+        self.prepare()
         coupler = self.coupler
         if coupler is not None:
             coupler.begin(self)
@@ -269,7 +317,7 @@ class Simulation:
                 if coupler is not None:
                     t_next = min(t_next, coupler.next_time())
                 t_step = _time.perf_counter()
-                n = self.particles.n
+                n = self.n_live
                 dt = self.step(t_next - self.time)
                 t_new = self.time + dt
                 if t_next - t_new <= self.schedule.tol * max(1.0, t_next):
@@ -283,7 +331,7 @@ class Simulation:
                 s.dt_min_s = min(s.dt_min_s, dt)
                 s.dt_max_s = max(s.dt_max_s, dt)
                 with timer.phase("health"):
-                    problem = self.health.check(self.particles, t_new, s.steps, remove=self.remove_leavers)
+                    problem = self._check_health(t_new, s.steps)
                 if self.remove_leavers:
                     n_out, n_rho, mass = self.health.removed
                     self.particles_left_domain += n_out
@@ -300,6 +348,7 @@ class Simulation:
                 s.t_reached_s = t_new
                 if coupler is not None and coupler.reached(t_new):
                     with timer.phase("coupling"):
+                        self.pull()
                         coupler.sync(self)
                 if self._sample_due():
                     with timer.phase("output"):
@@ -318,12 +367,26 @@ class Simulation:
                     self._stop_here()
             s.status = "completed"
         finally:
+            self.pull()
             loop_end = _time.perf_counter()
             s.loop_time_s = loop_end - loop_start
             self._profile_s = loop_end - self._profile_t0 if self._profile_t0 is not None else 0.0
             if self.progress is not None:
                 self.progress.close()
         return s
+
+    def _check_health(self, time: float, step: int):
+        """The health check after a step (on the device with the CUDA backend, whose failures are then
+        diagnosed on the host copy); None if healthy, else the Instability."""
+        if self.device is None:
+            return self.health.check(self.particles, time, step, remove=self.remove_leavers)
+        bad = self.device.check(self.remove_leavers)
+        self.health.removed = self.device.removed
+        self._host_stale = True  # the check may have removed particles on the device
+        if bad == 0:
+            return None
+        self.pull()
+        return self.health.check(self.particles, time, step)
 
     def _stop_here(self) -> None:
         """Honour a stop request: save the state reached as a frame and raise SimulationInterrupted."""
@@ -358,6 +421,8 @@ class Simulation:
             "output_time_s": s.output_time_s,
             "particle_steps_per_s": steady_steps / compute_s if s.steps > 1 else 0.0,
             "threads": numba.get_num_threads(),
+            "backend": self.backend,
+            **({"backend_note": self.backend_note} if self.backend_note else {}),
             "dt_min_s": s.dt_min_s if s.steps else 0.0,
             "dt_max_s": s.dt_max_s,
             "dx_m": c.dx,

@@ -133,7 +133,7 @@ def test_a_segment_normal_is_normalised_and_must_be_perpendicular(base):
     "overrides, expected",
     [
         (["colour=1"], "colour: unknown field (allowed: case, coupling, domain, fluid"),
-        (["physics.alfa=0.1"], "physics.alfa: unknown field (allowed: alpha, c0,"),
+        (["physics.alfa=0.1"], "physics.alfa: unknown field (allowed: alpha, backend, c0,"),
         (["fluid.0.colour=1"], "fluid[0].colour: unknown field (allowed:"),
         (["physics.alpha=abc"], "physics.alpha: expected a number, got 'abc'"),
         (["wall.0.layers=2.5"], "wall[0].layers: expected an integer, got 2.5"),

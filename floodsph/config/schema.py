@@ -136,6 +136,16 @@ class Physics(_Model):
         0.0066, ge=0, description="Blending constant C_I of the SPS isotropic stress (2/3) C_I dx² |S|² (default "
         '0.0066, Dalrymple & Rogers 2006, >= 0); used with viscosity = "laminar_sps".',
     )
+    backend: Literal["cpu", "cuda"] = Field(
+        "cpu", description='Where the time step runs: "cpu" (default; Numba threads) or "cuda" (an NVIDIA GPU '
+        "through numba-cuda, the same physics; without a usable GPU the run says so and goes on on the CPU). "
+        "Also 'floodsph run --backend'; docs/gpu.md.",
+    )
+    precision: Literal["float64", "float32"] = Field(
+        "float64", description='Floating-point type of the particle and work arrays of the CUDA backend: "float64" '
+        '(default) or "float32" (half the memory traffic; pair sums still accumulate in float64). The CPU backend '
+        "is float64 (docs/performance.md, \"Would float32 pay?\").",
+    )
 
 
 class Time(_Model):

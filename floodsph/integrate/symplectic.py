@@ -18,25 +18,31 @@ def predictor(pos, vel, rho, acc, drho, kind, n, dt, rho0, pos_h, vel_h, rho_h, 
     Walls stay fixed; with ``wall_continuity`` (DBC) their ρ evolves, floored at ρ0, else (mDBC) it
     keeps the value set at the step start. Buffer particles move with their assigned velocity.
     """
+    for a in prange(n):
+        predict_particle(a, pos, vel, rho, acc, drho, kind, dt, rho0, pos_h, vel_h, rho_h, wall_continuity)
+
+
+@njit(inline="always", cache=True)
+def predict_particle(a, pos, vel, rho, acc, drho, kind, dt, rho0, pos_h, vel_h, rho_h, wall_continuity):
+    """Row ``a`` of :func:`predictor`, eq. (13) (written once for the CPU loop and the CUDA kernel)."""
     dim = pos.shape[1]
     half = 0.5 * dt
-    for a in prange(n):
-        ka = kind[a]
-        if ka == KIND_FLUID:
-            for k in range(dim):
-                pos_h[a, k] = pos[a, k] + half * vel[a, k]
-                vel_h[a, k] = vel[a, k] + half * acc[a, k]
-            rho_h[a] = rho[a] + half * drho[a]
-        elif ka == KIND_WALL:
-            for k in range(dim):
-                pos_h[a, k] = pos[a, k]
-                vel_h[a, k] = vel[a, k]
-            rho_h[a] = max(rho[a] + half * drho[a], rho0) if wall_continuity else rho[a]
-        else:
-            for k in range(dim):
-                pos_h[a, k] = pos[a, k] + half * vel[a, k]
-                vel_h[a, k] = vel[a, k]
-            rho_h[a] = rho[a]
+    ka = kind[a]
+    if ka == KIND_FLUID:
+        for k in range(dim):
+            pos_h[a, k] = pos[a, k] + half * vel[a, k]
+            vel_h[a, k] = vel[a, k] + half * acc[a, k]
+        rho_h[a] = rho[a] + half * drho[a]
+    elif ka == KIND_WALL:
+        for k in range(dim):
+            pos_h[a, k] = pos[a, k]
+            vel_h[a, k] = vel[a, k]
+        rho_h[a] = max(rho[a] + half * drho[a], rho0) if wall_continuity else rho[a]
+    else:
+        for k in range(dim):
+            pos_h[a, k] = pos[a, k] + half * vel[a, k]
+            vel_h[a, k] = vel[a, k]
+        rho_h[a] = rho[a]
 
 
 @njit(parallel=True, fastmath=True, cache=True)
@@ -44,23 +50,29 @@ def corrector(pos, vel, rho, acc_h, drho_h, rho_h, kind, n, dt, rho0, wall_conti
     """Full step, eqs. (14)–(15): v¹ = v + Δt a½, r¹ = r + ½Δt (v + v¹), ρ¹ = ρ (2 − ε)/(2 + ε)
     with ε = −(ρ̇½/ρ½) Δt. Walls: density only, floored at ρ0, and only with ``wall_continuity``
     (DBC; mDBC walls keep the density set at the step start); buffers: r¹ = r + Δt v."""
-    dim = pos.shape[1]
     for a in prange(n):
-        ka = kind[a]
-        if ka == KIND_FLUID or (ka == KIND_WALL and wall_continuity):
-            eps = -(drho_h[a] / rho_h[a]) * dt
-            rho_new = rho[a] * (2.0 - eps) / (2.0 + eps)
-            if ka == KIND_WALL:
-                rho[a] = max(rho_new, rho0)
-                continue
-            rho[a] = rho_new
-            for k in range(dim):
-                v_new = vel[a, k] + dt * acc_h[a, k]
-                pos[a, k] += 0.5 * dt * (vel[a, k] + v_new)
-                vel[a, k] = v_new
-        elif ka == KIND_BUFFER:
-            for k in range(dim):
-                pos[a, k] += dt * vel[a, k]
+        correct_particle(a, pos, vel, rho, acc_h, drho_h, rho_h, kind, dt, rho0, wall_continuity)
+
+
+@njit(inline="always", cache=True)
+def correct_particle(a, pos, vel, rho, acc_h, drho_h, rho_h, kind, dt, rho0, wall_continuity):
+    """Row ``a`` of :func:`corrector`, eqs. (14)–(15) (written once for the CPU loop and the CUDA kernel)."""
+    dim = pos.shape[1]
+    ka = kind[a]
+    if ka == KIND_FLUID or (ka == KIND_WALL and wall_continuity):
+        eps = -(drho_h[a] / rho_h[a]) * dt
+        rho_new = rho[a] * (2.0 - eps) / (2.0 + eps)
+        if ka == KIND_WALL:
+            rho[a] = max(rho_new, rho0)
+            return
+        rho[a] = rho_new
+        for k in range(dim):
+            v_new = vel[a, k] + dt * acc_h[a, k]
+            pos[a, k] += 0.5 * dt * (vel[a, k] + v_new)
+            vel[a, k] = v_new
+    elif ka == KIND_BUFFER:
+        for k in range(dim):
+            pos[a, k] += dt * vel[a, k]
 
 
 class StepWork:

@@ -114,18 +114,22 @@ def cell_coord(x: float, origin: float, inv_cell: float, n: int) -> int:
 @njit(parallel=True, cache=True)
 def assign_cells(pos, kind, n, origin, inv_cell, nx, n1, n2, cell):
     """Cell number of each live particle; dead slots get n_cells so they sort last."""
-    dim = pos.shape[1]
-    n_cells = nx * n1 * n2
     for a in prange(n):
-        if kind[a] == KIND_DEAD:
-            cell[a] = n_cells
-            continue
-        i0 = _clamp(int(math.floor((pos[a, 0] - origin[0]) * inv_cell)), nx)
-        i1 = _clamp(int(math.floor((pos[a, 1] - origin[1]) * inv_cell)), n1)
-        i2 = 0
-        if dim == 3:
-            i2 = _clamp(int(math.floor((pos[a, 2] - origin[2]) * inv_cell)), n2)
-        cell[a] = (i2 * n1 + i1) * nx + i0
+        cell[a] = particle_cell(pos, kind, a, origin, inv_cell, nx, n1, n2)
+
+
+@njit(inline="always", cache=True)
+def particle_cell(pos, kind, a, origin, inv_cell, nx, n1, n2):
+    """Cell number of particle ``a``, n_cells for a dead slot (written once for the CPU loop and the
+    CUDA kernel)."""
+    if kind[a] == KIND_DEAD:
+        return nx * n1 * n2
+    i0 = _clamp(int(math.floor((pos[a, 0] - origin[0]) * inv_cell)), nx)
+    i1 = _clamp(int(math.floor((pos[a, 1] - origin[1]) * inv_cell)), n1)
+    i2 = 0
+    if pos.shape[1] == 3:
+        i2 = _clamp(int(math.floor((pos[a, 2] - origin[2]) * inv_cell)), n2)
+    return (i2 * n1 + i1) * nx + i0
 
 
 @njit(cache=True)
@@ -161,20 +165,27 @@ def gather_particles(order, n, cell, cell_of, pos, vel, rho, press, mass, kind, 
                      pos_s, vel_s, rho_s, press_s, mass_s, kind_s, ident_s, zone_s, tracer_s):
     """Slot i of the sorted order takes particle ``order[i]``: every field of the table
     (GATHERED_FIELDS) into its ``_s`` twin, and its cell into ``cell_of`` — one parallel pass."""
-    dim = pos.shape[1]
     for i in prange(n):
-        a = order[i]
-        cell_of[i] = cell[a]
-        for k in range(dim):
-            pos_s[i, k] = pos[a, k]
-            vel_s[i, k] = vel[a, k]
-        rho_s[i] = rho[a]
-        press_s[i] = press[a]
-        mass_s[i] = mass[a]
-        kind_s[i] = kind[a]
-        ident_s[i] = ident[a]
-        zone_s[i] = zone[a]
-        tracer_s[i] = tracer[a]
+        gather_particle(i, order, cell, cell_of, pos, vel, rho, press, mass, kind, ident, zone, tracer,
+                        pos_s, vel_s, rho_s, press_s, mass_s, kind_s, ident_s, zone_s, tracer_s)
+
+
+@njit(inline="always", cache=True)
+def gather_particle(i, order, cell, cell_of, pos, vel, rho, press, mass, kind, ident, zone, tracer,
+                    pos_s, vel_s, rho_s, press_s, mass_s, kind_s, ident_s, zone_s, tracer_s):
+    """Slot ``i`` of :func:`gather_particles` (written once for the CPU loop and the CUDA kernel)."""
+    a = order[i]
+    cell_of[i] = cell[a]
+    for k in range(pos.shape[1]):
+        pos_s[i, k] = pos[a, k]
+        vel_s[i, k] = vel[a, k]
+    rho_s[i] = rho[a]
+    press_s[i] = press[a]
+    mass_s[i] = mass[a]
+    kind_s[i] = kind[a]
+    ident_s[i] = ident[a]
+    zone_s[i] = zone[a]
+    tracer_s[i] = tracer[a]
 
 
 class CellList:

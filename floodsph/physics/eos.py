@@ -24,14 +24,14 @@ def tait_sound_speed(rho: float, rho0: float, c0: float, gamma: float) -> float:
     return c0 * r ** (0.5 * (gamma - 1.0))
 
 
-@njit(cache=True)
+@njit(inline="always", cache=True)  # inline: CUDA kernels call it too (open boundaries)
 def tait_density(press, rho0: float, b_tait: float, gamma: float):
     """Inverse of eq. (12): ρ = ρ0 (1 + P/B)^(1/γ) [kg/m³] for a pressure P [Pa] > −B; a float or a
     NumPy array, from Python or from Numba code."""
     return rho0 * (1.0 + press / b_tait) ** (1.0 / gamma)
 
 
-@njit(cache=True)
+@njit(inline="always", cache=True)
 def hydrostatic_density(depth, rho0: float, g: float, b_tait: float, gamma: float):
     """Density [kg/m³] of still water ``depth`` [m] below its free surface: eq. (12) inverted at the
     hydrostatic pressure P = ρ0 g depth, ρ0(1 + ρ0 g depth/B)^(1/γ); a float or a NumPy array."""

@@ -277,51 +277,62 @@ def extrapolation_request(kind, zone, p, zone_vel_mode, zone_rho_mode):
     return zp, do_vel, do_rho
 
 
+@njit(inline="always", cache=True)
+def extrapolate_particle(p, pos, vel, rho, mass, kind, zone, cell_start, origin, inv_cell, nx, n1, kern, zone_origin,
+                         zone_normal, zone_vel_mode, zone_rho_mode, det_min, n_shepard_min):
+    """Extrapolate ρ and/or v of 2D particle p in place if it is an extrapolating buffer particle (the
+    module docstring: f_p = f_g + ∇f_g·(x_p − x_g), or the Shepard value); returns the method used.
+    Written once for the CPU loop and the CUDA kernel (floodsph.cuda.boundaries)."""
+    h = kern[0]
+    inv_h = kern[1]
+    alpha_d = kern[2]
+    fac_grad = kern[3]
+    zp, do_vel, do_rho = extrapolation_request(kind, zone, p, zone_vel_mode, zone_rho_mode)
+    if zp < 0:
+        return METHOD_NONE
+    xg0, xg1 = ghost_node(pos, p, zone_origin, zone_normal, zp)
+    (n_nb, a00, a01, a02, a10, a11, a12, a20, a21, a22, br0, br1, br2, bu0, bu1, bu2, bw0, bw1,
+     bw2) = corrected_sums(pos, vel, rho, mass, kind, cell_start, origin, inv_cell, nx, n1, h, inv_h, alpha_d,
+                           fac_grad, xg0, xg1, do_rho, do_vel)
+    if n_nb == 0:
+        return METHOD_NONE
+    det, c00, c01, c02 = corrected_determinant(a00, a01, a02, a10, a11, a12, a20, a21, a22)
+    if abs(det) >= det_min and n_nb >= n_shepard_min:
+        c10, c11, c12, c20, c21, c22 = corrected_cofactors(a00, a01, a02, a10, a11, a12, a20, a21, a22)
+        inv_det = 1.0 / det
+        # (x_p − x_g)/h
+        e0 = (pos[p, 0] - xg0) * inv_h
+        e1 = (pos[p, 1] - xg1) * inv_h
+        # f_p = f_g + (h∇f)·(x_p − x_g)/h
+        if do_rho:
+            fg, fx, fz = corrected_solution(c00, c01, c02, c10, c11, c12, c20, c21, c22, inv_det, br0, br1, br2)
+            rho[p] = fg + fx * e0 + fz * e1
+        if do_vel:
+            fg, fx, fz = corrected_solution(c00, c01, c02, c10, c11, c12, c20, c21, c22, inv_det, bu0, bu1, bu2)
+            vel[p, 0] = fg + fx * e0 + fz * e1
+            fg, fx, fz = corrected_solution(c00, c01, c02, c10, c11, c12, c20, c21, c22, inv_det, bw0, bw1, bw2)
+            vel[p, 1] = fg + fx * e0 + fz * e1
+        return METHOD_FIRST_ORDER
+    if a00 > 0.0:
+        inv_s = 1.0 / a00
+        if do_rho:
+            rho[p] = br0 * inv_s
+        if do_vel:
+            vel[p, 0] = bu0 * inv_s
+            vel[p, 1] = bw0 * inv_s
+        return METHOD_SHEPARD
+    return METHOD_NONE
+
+
 # arrays one by one, not in tuples: see the note above rhs._particle_rates (Numba parfors and tuples)
 @njit(parallel=True, fastmath=True, cache=True)
 def _extrapolate_buffer(pos, vel, rho, mass, kind, zone, n, cell_start, origin, inv_cell, nx, n1, kern,
                         zone_origin, zone_normal, zone_vel_mode, zone_rho_mode, det_min, n_shepard_min,
                         method_used):
-    h = kern[0]
-    inv_h = kern[1]
-    alpha_d = kern[2]
-    fac_grad = kern[3]
     for p in prange(n):
-        method_used[p] = METHOD_NONE
-        zp, do_vel, do_rho = extrapolation_request(kind, zone, p, zone_vel_mode, zone_rho_mode)
-        if zp < 0:
-            continue
-        xg0, xg1 = ghost_node(pos, p, zone_origin, zone_normal, zp)
-        (n_nb, a00, a01, a02, a10, a11, a12, a20, a21, a22, br0, br1, br2, bu0, bu1, bu2, bw0, bw1,
-         bw2) = corrected_sums(pos, vel, rho, mass, kind, cell_start, origin, inv_cell, nx, n1, h, inv_h, alpha_d,
-                               fac_grad, xg0, xg1, do_rho, do_vel)
-        if n_nb == 0:
-            continue
-        det, c00, c01, c02 = corrected_determinant(a00, a01, a02, a10, a11, a12, a20, a21, a22)
-        if abs(det) >= det_min and n_nb >= n_shepard_min:
-            c10, c11, c12, c20, c21, c22 = corrected_cofactors(a00, a01, a02, a10, a11, a12, a20, a21, a22)
-            inv_det = 1.0 / det
-            # (x_p − x_g)/h
-            e0 = (pos[p, 0] - xg0) * inv_h
-            e1 = (pos[p, 1] - xg1) * inv_h
-            # f_p = f_g + (h∇f)·(x_p − x_g)/h
-            if do_rho:
-                fg, fx, fz = corrected_solution(c00, c01, c02, c10, c11, c12, c20, c21, c22, inv_det, br0, br1, br2)
-                rho[p] = fg + fx * e0 + fz * e1
-            if do_vel:
-                fg, fx, fz = corrected_solution(c00, c01, c02, c10, c11, c12, c20, c21, c22, inv_det, bu0, bu1, bu2)
-                vel[p, 0] = fg + fx * e0 + fz * e1
-                fg, fx, fz = corrected_solution(c00, c01, c02, c10, c11, c12, c20, c21, c22, inv_det, bw0, bw1, bw2)
-                vel[p, 1] = fg + fx * e0 + fz * e1
-            method_used[p] = METHOD_FIRST_ORDER
-        elif a00 > 0.0:
-            inv_s = 1.0 / a00
-            if do_rho:
-                rho[p] = br0 * inv_s
-            if do_vel:
-                vel[p, 0] = bu0 * inv_s
-                vel[p, 1] = bw0 * inv_s
-            method_used[p] = METHOD_SHEPARD
+        method_used[p] = extrapolate_particle(p, pos, vel, rho, mass, kind, zone, cell_start, origin, inv_cell, nx,
+                                              n1, kern, zone_origin, zone_normal, zone_vel_mode, zone_rho_mode,
+                                              det_min, n_shepard_min)
 
 
 @njit(inline="always", cache=True)
@@ -457,38 +468,49 @@ def solve_corrected_3d(a, b, n_nb, det_min, n_shepard_min):
     return METHOD_NONE
 
 
-@njit(parallel=True, fastmath=True, cache=True)
-def _extrapolate_buffer_3d(pos, vel, rho, mass, kind, zone, n, cell_start, origin, inv_cell, nx, n1, n2, kern,
-                           zone_origin, zone_normal, zone_vel_mode, zone_rho_mode, det_min, n_shepard_min,
-                           method_used):
+@njit(inline="always", cache=True)
+def extrapolate_particle_3d(p, zp, do_vel, do_rho, pos, vel, rho, mass, kind, cell_start, origin, inv_cell, nx, n1,
+                            n2, kern, zone_origin, zone_normal, det_min, n_shepard_min, xg, a, b):
+    """Extrapolate ρ (``do_rho``) and/or v (``do_vel``) of the 3D buffer particle p of zone zp in place
+    (the request of :func:`extrapolation_request`); returns the method used. ``xg`` (3) and ``a``, ``b``
+    (4×4) are work arrays. Written once for the CPU loop and the CUDA kernel (floodsph.cuda.boundaries)."""
     h = kern[0]
     inv_h = kern[1]
     alpha_d = kern[2]
     fac_grad = kern[3]
+    xg[0], xg[1], xg[2] = ghost_node_3d(pos, p, zone_origin, zone_normal, zp)
+    n_nb = corrected_system_3d(pos, vel, rho, mass, kind, cell_start, origin, inv_cell, nx, n1, n2, h, inv_h,
+                               alpha_d, fac_grad, xg, a, b)
+    method = solve_corrected_3d(a, b, n_nb, det_min, n_shepard_min)
+    if method == METHOD_NONE:
+        return method
+    for q in range(4):  # f_p = f_g + (h∇f)·(x_p − x_g)/h (no gradient under Shepard)
+        f = b[0, q]
+        for k in range(3):
+            f += b[1 + k, q] * (pos[p, k] - xg[k]) * inv_h
+        if q == 0:
+            if do_rho:
+                rho[p] = f
+        elif do_vel:
+            vel[p, q - 1] = f
+    return method
+
+
+@njit(parallel=True, fastmath=True, cache=True)
+def _extrapolate_buffer_3d(pos, vel, rho, mass, kind, zone, n, cell_start, origin, inv_cell, nx, n1, n2, kern,
+                           zone_origin, zone_normal, zone_vel_mode, zone_rho_mode, det_min, n_shepard_min,
+                           method_used):
     for p in prange(n):
         method_used[p] = METHOD_NONE
         zp, do_vel, do_rho = extrapolation_request(kind, zone, p, zone_vel_mode, zone_rho_mode)
         if zp < 0:
             continue
         xg = np.empty(3)
-        xg[0], xg[1], xg[2] = ghost_node_3d(pos, p, zone_origin, zone_normal, zp)
         a = np.empty((4, 4))
         b = np.empty((4, 4))
-        n_nb = corrected_system_3d(pos, vel, rho, mass, kind, cell_start, origin, inv_cell, nx, n1, n2, h, inv_h,
-                                   alpha_d, fac_grad, xg, a, b)
-        method = solve_corrected_3d(a, b, n_nb, det_min, n_shepard_min)
-        if method == METHOD_NONE:
-            continue
-        for q in range(4):  # f_p = f_g + (h∇f)·(x_p − x_g)/h (no gradient under Shepard)
-            f = b[0, q]
-            for k in range(3):
-                f += b[1 + k, q] * (pos[p, k] - xg[k]) * inv_h
-            if q == 0:
-                if do_rho:
-                    rho[p] = f
-            elif do_vel:
-                vel[p, q - 1] = f
-        method_used[p] = method
+        method_used[p] = extrapolate_particle_3d(p, zp, do_vel, do_rho, pos, vel, rho, mass, kind, cell_start, origin,
+                                                 inv_cell, nx, n1, n2, kern, zone_origin, zone_normal, det_min,
+                                                 n_shepard_min, xg, a, b)
 
 
 class BufferExtrapolator:

@@ -136,68 +136,113 @@ def wall_indices(kind, n, out) -> int:
     return m
 
 
-@njit(parallel=True, fastmath=True, cache=True)
-def _mdbc_walls(pos, vel, rho, mass, kind, ident, walls, n_walls, cell_start, origin, inv_cell, nx, n1, kern,
-                ghost, normal, rho0, slip, det_min, n_shepard_min, method_used):
+@njit(inline="always", cache=True)
+def mdbc_wall(p, pos, vel, rho, mass, kind, ident, cell_start, origin, inv_cell, nx, n1, kern, ghost, normal, rho0,
+              slip, det_min, n_shepard_min):
+    """Set ρ and v of 2D wall particle p from its ghost node (English et al. 2022, eq. 7; the module
+    docstring); returns the method used (METHOD_NONE: dry). Written once for the CPU loop and the CUDA
+    kernel (floodsph.cuda.boundaries)."""
     h = kern[0]
     inv_h = kern[1]
     alpha_d = kern[2]
     fac_grad = kern[3]
     do_vel = slip != SLIP_ZERO
+    method = METHOD_NONE
+    i = ident[p]
+    xg0 = ghost[i, 0]
+    xg1 = ghost[i, 1]
+    (n_nb, a00, a01, a02, a10, a11, a12, a20, a21, a22, br0, br1, br2, bu0, bu1, bu2, bw0, bw1,
+     bw2) = corrected_sums(pos, vel, rho, mass, kind, cell_start, origin, inv_cell, nx, n1, h, inv_h, alpha_d,
+                           fac_grad, xg0, xg1, True, do_vel)
+    rho_w = rho0
+    ug = 0.0
+    wg = 0.0
+    if n_nb > 0:
+        det, c00, c01, c02 = corrected_determinant(a00, a01, a02, a10, a11, a12, a20, a21, a22)
+        if abs(det) >= det_min and n_nb >= n_shepard_min:
+            c10, c11, c12, c20, c21, c22 = corrected_cofactors(a00, a01, a02, a10, a11, a12, a20, a21, a22)
+            inv_det = 1.0 / det
+            fg, fx, fz = corrected_solution(c00, c01, c02, c10, c11, c12, c20, c21, c22, inv_det, br0, br1, br2)
+            # ρ_w = ρ_g + ∇ρ_g·(x_w − x_g), with (h∇ρ)·(x_w − x_g)/h
+            rho_w = fg + fx * (pos[p, 0] - xg0) * inv_h + fz * (pos[p, 1] - xg1) * inv_h
+            if do_vel:
+                ug = corrected_solution(c00, c01, c02, c10, c11, c12, c20, c21, c22, inv_det, bu0, bu1, bu2)[0]
+                wg = corrected_solution(c00, c01, c02, c10, c11, c12, c20, c21, c22, inv_det, bw0, bw1, bw2)[0]
+            method = METHOD_FIRST_ORDER
+        elif a00 > 0.0:
+            inv_s = 1.0 / a00
+            rho_w = br0 * inv_s
+            ug = bu0 * inv_s
+            wg = bw0 * inv_s
+            method = METHOD_SHEPARD
+    rho[p] = max(rho_w, rho0)
+    if slip == SLIP_NO_SLIP:
+        vel[p, 0] = -ug
+        vel[p, 1] = -wg
+    elif slip == SLIP_FREE_SLIP:
+        vn = ug * normal[i, 0] + wg * normal[i, 1]
+        vel[p, 0] = ug - 2.0 * vn * normal[i, 0]
+        vel[p, 1] = wg - 2.0 * vn * normal[i, 1]
+    else:
+        vel[p, 0] = 0.0
+        vel[p, 1] = 0.0
+    return method
+
+
+@njit(parallel=True, fastmath=True, cache=True)
+def _mdbc_walls(pos, vel, rho, mass, kind, ident, walls, n_walls, cell_start, origin, inv_cell, nx, n1, kern,
+                ghost, normal, rho0, slip, det_min, n_shepard_min, method_used):
     for j in prange(n_walls):
         p = walls[j]
-        method_used[p] = METHOD_NONE
-        i = ident[p]
-        xg0 = ghost[i, 0]
-        xg1 = ghost[i, 1]
-        (n_nb, a00, a01, a02, a10, a11, a12, a20, a21, a22, br0, br1, br2, bu0, bu1, bu2, bw0, bw1,
-         bw2) = corrected_sums(pos, vel, rho, mass, kind, cell_start, origin, inv_cell, nx, n1, h, inv_h, alpha_d,
-                               fac_grad, xg0, xg1, True, do_vel)
-        rho_w = rho0
-        ug = 0.0
-        wg = 0.0
-        if n_nb > 0:
-            det, c00, c01, c02 = corrected_determinant(a00, a01, a02, a10, a11, a12, a20, a21, a22)
-            if abs(det) >= det_min and n_nb >= n_shepard_min:
-                c10, c11, c12, c20, c21, c22 = corrected_cofactors(a00, a01, a02, a10, a11, a12, a20, a21, a22)
-                inv_det = 1.0 / det
-                fg, fx, fz = corrected_solution(c00, c01, c02, c10, c11, c12, c20, c21, c22, inv_det, br0, br1, br2)
-                # ρ_w = ρ_g + ∇ρ_g·(x_w − x_g), with (h∇ρ)·(x_w − x_g)/h
-                rho_w = fg + fx * (pos[p, 0] - xg0) * inv_h + fz * (pos[p, 1] - xg1) * inv_h
-                if do_vel:
-                    ug = corrected_solution(c00, c01, c02, c10, c11, c12, c20, c21, c22, inv_det, bu0, bu1, bu2)[0]
-                    wg = corrected_solution(c00, c01, c02, c10, c11, c12, c20, c21, c22, inv_det, bw0, bw1, bw2)[0]
-                method_used[p] = METHOD_FIRST_ORDER
-            elif a00 > 0.0:
-                inv_s = 1.0 / a00
-                rho_w = br0 * inv_s
-                ug = bu0 * inv_s
-                wg = bw0 * inv_s
-                method_used[p] = METHOD_SHEPARD
-        rho[p] = max(rho_w, rho0)
-        if slip == SLIP_NO_SLIP:
-            vel[p, 0] = -ug
-            vel[p, 1] = -wg
-        elif slip == SLIP_FREE_SLIP:
-            vn = ug * normal[i, 0] + wg * normal[i, 1]
-            vel[p, 0] = ug - 2.0 * vn * normal[i, 0]
-            vel[p, 1] = wg - 2.0 * vn * normal[i, 1]
-        else:
-            vel[p, 0] = 0.0
-            vel[p, 1] = 0.0
+        method_used[p] = mdbc_wall(p, pos, vel, rho, mass, kind, ident, cell_start, origin, inv_cell, nx, n1, kern,
+                                   ghost, normal, rho0, slip, det_min, n_shepard_min)
 
 
 #: wall particles per task of the 3D mDBC pass (each task allocates its 4×4 system once)
 WALLS_PER_TASK_3D = 256
 
 
-@njit(parallel=True, fastmath=True, cache=True)
-def _mdbc_walls_3d(pos, vel, rho, mass, kind, ident, walls, n_walls, cell_start, origin, inv_cell, nx, n1, n2, kern,
-                   ghost, normal, rho0, slip, det_min, n_shepard_min, method_used):
+@njit(inline="always", cache=True)
+def mdbc_wall_3d(p, pos, vel, rho, mass, kind, ident, cell_start, origin, inv_cell, nx, n1, n2, kern, ghost, normal,
+                 rho0, slip, det_min, n_shepard_min, a, b, xg, vg):
+    """Set ρ and v of 3D wall particle p from its ghost node (the 4×4 system); returns the method used.
+    ``a``, ``b`` (4×4) and ``xg``, ``vg`` (3) are work arrays (one set per CPU task, local arrays of a
+    CUDA thread). Written once for the CPU loop and the CUDA kernel (floodsph.cuda.boundaries)."""
     h = kern[0]
     inv_h = kern[1]
     alpha_d = kern[2]
     fac_grad = kern[3]
+    i = ident[p]
+    for k in range(3):
+        xg[k] = ghost[i, k]
+        vg[k] = 0.0
+    n_nb = corrected_system_3d(pos, vel, rho, mass, kind, cell_start, origin, inv_cell, nx, n1, n2, h, inv_h,
+                               alpha_d, fac_grad, xg, a, b)
+    rho_w = rho0
+    method = solve_corrected_3d(a, b, n_nb, det_min, n_shepard_min)
+    if method != METHOD_NONE:
+        # ρ_w = ρ_g + ∇ρ_g·(x_w − x_g), with (h∇ρ)·(x_w − x_g)/h (no gradient under Shepard)
+        rho_w = b[0, 0]
+        for k in range(3):
+            rho_w += b[1 + k, 0] * (pos[p, k] - xg[k]) * inv_h
+            vg[k] = b[0, 1 + k]
+    rho[p] = max(rho_w, rho0)
+    if slip == SLIP_NO_SLIP:
+        for k in range(3):
+            vel[p, k] = -vg[k]
+    elif slip == SLIP_FREE_SLIP:
+        vn = vg[0] * normal[i, 0] + vg[1] * normal[i, 1] + vg[2] * normal[i, 2]
+        for k in range(3):
+            vel[p, k] = vg[k] - 2.0 * vn * normal[i, k]
+    else:
+        for k in range(3):
+            vel[p, k] = 0.0
+    return method
+
+
+@njit(parallel=True, fastmath=True, cache=True)
+def _mdbc_walls_3d(pos, vel, rho, mass, kind, ident, walls, n_walls, cell_start, origin, inv_cell, nx, n1, n2, kern,
+                   ghost, normal, rho0, slip, det_min, n_shepard_min, method_used):
     n_tasks = (n_walls + WALLS_PER_TASK_3D - 1) // WALLS_PER_TASK_3D
     for task in prange(n_tasks):
         a = np.empty((4, 4))
@@ -206,33 +251,8 @@ def _mdbc_walls_3d(pos, vel, rho, mass, kind, ident, walls, n_walls, cell_start,
         vg = np.empty(3)
         for j in range(task * WALLS_PER_TASK_3D, min((task + 1) * WALLS_PER_TASK_3D, n_walls)):
             p = walls[j]
-            method_used[p] = METHOD_NONE
-            i = ident[p]
-            for k in range(3):
-                xg[k] = ghost[i, k]
-                vg[k] = 0.0
-            n_nb = corrected_system_3d(pos, vel, rho, mass, kind, cell_start, origin, inv_cell, nx, n1, n2, h, inv_h,
-                                       alpha_d, fac_grad, xg, a, b)
-            rho_w = rho0
-            method = solve_corrected_3d(a, b, n_nb, det_min, n_shepard_min)
-            if method != METHOD_NONE:
-                # ρ_w = ρ_g + ∇ρ_g·(x_w − x_g), with (h∇ρ)·(x_w − x_g)/h (no gradient under Shepard)
-                rho_w = b[0, 0]
-                for k in range(3):
-                    rho_w += b[1 + k, 0] * (pos[p, k] - xg[k]) * inv_h
-                    vg[k] = b[0, 1 + k]
-                method_used[p] = method
-            rho[p] = max(rho_w, rho0)
-            if slip == SLIP_NO_SLIP:
-                for k in range(3):
-                    vel[p, k] = -vg[k]
-            elif slip == SLIP_FREE_SLIP:
-                vn = vg[0] * normal[i, 0] + vg[1] * normal[i, 1] + vg[2] * normal[i, 2]
-                for k in range(3):
-                    vel[p, k] = vg[k] - 2.0 * vn * normal[i, k]
-            else:
-                for k in range(3):
-                    vel[p, k] = 0.0
+            method_used[p] = mdbc_wall_3d(p, pos, vel, rho, mass, kind, ident, cell_start, origin, inv_cell, nx, n1,
+                                          n2, kern, ghost, normal, rho0, slip, det_min, n_shepard_min, a, b, xg, vg)
 
 
 class MdbcWalls:

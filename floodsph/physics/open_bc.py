@@ -62,25 +62,52 @@ def _in_opening(pos, a, origin, tangent, tangent2, length, shape, half_a, half_b
     return abs(s1) <= half_a[zi] + reach and abs(s2) <= half_b[zi] + reach
 
 
+@njit(inline="always", cache=True)
+def impose_particle(a, pos, vel, rho, kind, zone, zone_vel, vel_mode, rho_mode, rho_value, water_level, rho0, b_tait,
+                    gamma, g):
+    """Imposed velocity and density of particle a if it is a buffer particle (:func:`set_imposed_quantities`).
+    Written once for the CPU loop and the CUDA kernel (floodsph.cuda.boundaries)."""
+    if kind[a] != KIND_BUFFER:
+        return
+    dim = pos.shape[1]
+    zi = zone[a]
+    if vel_mode[zi] == VELOCITY_IMPOSED:
+        for k in range(dim):
+            vel[a, k] = zone_vel[zi, k]
+    if rho_mode[zi] == DENSITY_IMPOSED:
+        rho[a] = rho_value[zi]
+    elif rho_mode[zi] == DENSITY_HYDROSTATIC:
+        depth = water_level[zi] - pos[a, dim - 1]
+        rho[a] = hydrostatic_density(depth, rho0, g, b_tait, gamma) if depth > 0.0 else rho0
+
+
 @njit(parallel=True, cache=True)
 def set_imposed_quantities(pos, vel, rho, kind, zone, n, zone_vel, vel_mode, rho_mode, rho_value, water_level,
                            rho0, b_tait, gamma, g):
     """Imposed velocity (zone_vel[zone] at this time) and density (constant, or hydrostatic below the
     water level z_s: :func:`~floodsph.physics.eos.hydrostatic_density` of z_s − z, ρ0 above it) of
     buffer particles."""
-    dim = pos.shape[1]
     for a in prange(n):
-        if kind[a] != KIND_BUFFER:
+        impose_particle(a, pos, vel, rho, kind, zone, zone_vel, vel_mode, rho_mode, rho_value, water_level, rho0,
+                        b_tait, gamma, g)
+
+
+@njit(inline="always", cache=True)
+def lining_wall_particle(a, pos, rho, kind, origin, tangent, normal, length, width, reach, tangent2, shape, half_a,
+                         half_b, total, count):
+    """If particle a is a wall lining a zone's buffer (:func:`set_lining_wall_density`), give it that zone's
+    mean buffer density total[zi]/count[zi] (the first such zone). Written once for the CPU loop and the
+    CUDA kernel."""
+    if kind[a] != KIND_WALL:
+        return
+    for zi in range(origin.shape[0]):
+        if count[zi] == 0.0:
             continue
-        zi = zone[a]
-        if vel_mode[zi] == VELOCITY_IMPOSED:
-            for k in range(dim):
-                vel[a, k] = zone_vel[zi, k]
-        if rho_mode[zi] == DENSITY_IMPOSED:
-            rho[a] = rho_value[zi]
-        elif rho_mode[zi] == DENSITY_HYDROSTATIC:
-            depth = water_level[zi] - pos[a, dim - 1]
-            rho[a] = hydrostatic_density(depth, rho0, g, b_tait, gamma) if depth > 0.0 else rho0
+        d = _zone_coordinate(pos, a, origin, normal, zi)
+        if d < 0.0 and d >= -(width[zi] + reach):
+            if _in_opening(pos, a, origin, tangent, tangent2, length, shape, half_a, half_b, zi, reach):
+                rho[a] = total[zi] / count[zi]
+                return
 
 
 @njit(parallel=True, cache=True)
@@ -100,16 +127,90 @@ def set_lining_wall_density(pos, rho, kind, zone, n, origin, tangent, normal, le
             total[zone[a]] += rho[a]
             count[zone[a]] += 1.0
     for a in prange(n):
-        if kind[a] != KIND_WALL:
-            continue
-        for zi in range(nz):
-            if count[zi] == 0.0:
-                continue
+        lining_wall_particle(a, pos, rho, kind, origin, tangent, normal, length, width, reach, tangent2, shape, half_a,
+                             half_b, total, count)
+
+
+#: what :func:`buffer_event` decides for a particle after a step
+EVENT_NONE = 0  #: nothing
+EVENT_ENTER = 1  #: an outlet buffer particle crossed into the fluid: becomes fluid (mass in)
+EVENT_ENTER_SPAWN = 2  #: an inlet buffer particle crossed into the fluid: becomes fluid, a new one behind it
+EVENT_CIRCULATE = 3  #: an inlet buffer particle left the outer edge: moved one buffer width in
+EVENT_DELETE = 4  #: an outlet buffer particle left the outer edge: dead
+EVENT_LEAVE = 5  #: a fluid particle entered an inlet's buffer: dead (mass out)
+EVENT_JOIN = 6  #: a fluid particle entered an outlet's buffer: becomes a buffer particle (mass out)
+
+
+@njit(inline="always", cache=True)
+def buffer_event(a, pos, kind, zone, origin, tangent, normal, length, width, is_inlet, tangent2, shape, half_a,
+                 half_b):
+    """(EVENT_* code, zone) of particle a after a step, by the rules of :func:`update_buffers`; reads only
+    particle a, so every particle may be decided at once (the CPU loop and the CUDA kernel share it)."""
+    ka = kind[a]
+    if ka == KIND_BUFFER:
+        zi = zone[a]
+        d = _zone_coordinate(pos, a, origin, normal, zi)
+        if d >= 0.0:
+            return (EVENT_ENTER_SPAWN if is_inlet[zi] else EVENT_ENTER), zi
+        if d < -width[zi]:
+            return (EVENT_CIRCULATE if is_inlet[zi] else EVENT_DELETE), zi
+    elif ka == KIND_FLUID:
+        for zi in range(origin.shape[0]):
             d = _zone_coordinate(pos, a, origin, normal, zi)
-            if d < 0.0 and d >= -(width[zi] + reach):
-                if _in_opening(pos, a, origin, tangent, tangent2, length, shape, half_a, half_b, zi, reach):
-                    rho[a] = total[zi] / count[zi]
-                    break
+            if d < 0.0 and d >= -width[zi]:
+                if _in_opening(pos, a, origin, tangent, tangent2, length, shape, half_a, half_b, zi, 0.0):
+                    return (EVENT_LEAVE if is_inlet[zi] else EVENT_JOIN), zi
+    return EVENT_NONE, -1
+
+
+@njit(inline="always", cache=True)
+def apply_buffer_event(a, event, zi, slot, new_id, pos, vel, rho, mass, kind, zone, tracer, ident, normal, width,
+                       zone_tracer):
+    """Carry out :func:`buffer_event`'s ``event`` for particle a of zone zi; EVENT_ENTER_SPAWN writes the
+    new buffer particle (one buffer width behind a, id ``new_id``) into row ``slot``. The mass book is the
+    caller's (:func:`event_mass_in` / :func:`event_mass_out` of the event, mass[a] is not changed)."""
+    dim = pos.shape[1]
+    if event == EVENT_ENTER_SPAWN:
+        # crossed into the fluid: becomes fluid; an inlet refills its buffer behind it
+        for k in range(dim):
+            pos[slot, k] = pos[a, k] - width[zi] * normal[zi, k]
+            vel[slot, k] = vel[a, k]
+        rho[slot] = rho[a]
+        mass[slot] = mass[a]
+        kind[slot] = KIND_BUFFER
+        zone[slot] = zi
+        tracer[slot] = 0
+        ident[slot] = new_id
+        tracer[a] = zone_tracer[zi]
+    if event == EVENT_ENTER_SPAWN or event == EVENT_ENTER:
+        kind[a] = KIND_FLUID
+        zone[a] = -1
+    elif event == EVENT_CIRCULATE:  # an inlet or manhole drawing water out: the lattice circulates
+        for k in range(dim):
+            pos[a, k] += width[zi] * normal[zi, k]
+    elif event == EVENT_DELETE:
+        kind[a] = KIND_DEAD  # left the outlet buffer's outer edge; compacted at the next sort
+    elif event == EVENT_LEAVE:
+        # inlet (backflow): the particle leaves the domain, so the inlet's buffer lattice keeps its
+        # particle count (a buffer member would be re-emitted with a replacement, raising the inflow
+        # above the imposed flux)
+        kind[a] = KIND_DEAD
+        zone[a] = -1
+    elif event == EVENT_JOIN:  # outlet: the particle joins the buffer and drifts out with it
+        kind[a] = KIND_BUFFER
+        zone[a] = zi
+
+
+@njit(inline="always", cache=True)
+def event_mass_in(event) -> bool:
+    """Whether the event's particle mass enters the fluid (counts into mass_in of its zone)."""
+    return event == EVENT_ENTER or event == EVENT_ENTER_SPAWN
+
+
+@njit(inline="always", cache=True)
+def event_mass_out(event) -> bool:
+    """Whether the event's particle mass leaves the fluid (counts into mass_out of its zone)."""
+    return event == EVENT_LEAVE or event == EVENT_JOIN
 
 
 @njit(cache=True)
@@ -121,58 +222,31 @@ def update_buffers(pos, vel, rho, mass, kind, zone, tracer, ident, n, next_id,
     Returns (new live count, next free id, overflow). With no room left for a replacement, an
     inlet particle is left in its buffer (converted at a later step) and overflow is True, so the
     caller grows the arrays. ``mass_in[z]`` / ``mass_out[z]`` accumulate the mass [kg/m in 2D]
-    that entered / left the fluid through zone z.
+    that entered / left the fluid through zone z. New particles are appended at n, n + 1, …
+    with ids next_id, next_id + 1, … in particle order (the CUDA backend reproduces this order).
     """
-    dim = pos.shape[1]
-    n_zones = origin.shape[0]
     capacity = pos.shape[0]
     overflow = False
     m = n
     for a in range(n):
-        ka = kind[a]
-        if ka == KIND_BUFFER:
-            zi = zone[a]
-            d = _zone_coordinate(pos, a, origin, normal, zi)
-            if d >= 0.0:
-                # crossed into the fluid: becomes fluid; an inlet refills its buffer behind it
-                if is_inlet[zi]:
-                    if m >= capacity:
-                        overflow = True
-                        continue
-                    for k in range(dim):
-                        pos[m, k] = pos[a, k] - width[zi] * normal[zi, k]
-                        vel[m, k] = vel[a, k]
-                    rho[m] = rho[a]
-                    mass[m] = mass[a]
-                    kind[m] = KIND_BUFFER
-                    zone[m] = zi
-                    tracer[m] = 0
-                    ident[m] = next_id
-                    next_id += 1
-                    m += 1
-                    tracer[a] = zone_tracer[zi]
-                kind[a] = KIND_FLUID
-                zone[a] = -1
-                mass_in[zi] += mass[a]
-            elif d < -width[zi]:
-                if is_inlet[zi]:  # an inlet or manhole drawing water out: the lattice circulates
-                    for k in range(dim):
-                        pos[a, k] += width[zi] * normal[zi, k]
-                else:
-                    kind[a] = KIND_DEAD  # left the outlet buffer's outer edge; compacted at the next sort
-        elif ka == KIND_FLUID:
-            for zi in range(n_zones):
-                d = _zone_coordinate(pos, a, origin, normal, zi)
-                if d < 0.0 and d >= -width[zi]:
-                    if _in_opening(pos, a, origin, tangent, tangent2, length, shape, half_a, half_b, zi, 0.0):
-                        # outlet: the particle joins the buffer and drifts out with it; inlet
-                        # (backflow): it leaves the domain, so the inlet's buffer lattice keeps its
-                        # particle count (a buffer member would be re-emitted with a replacement,
-                        # raising the inflow above the imposed flux)
-                        kind[a] = KIND_DEAD if is_inlet[zi] else KIND_BUFFER
-                        zone[a] = -1 if is_inlet[zi] else zi
-                        mass_out[zi] += mass[a]
-                        break
+        event, zi = buffer_event(a, pos, kind, zone, origin, tangent, normal, length, width, is_inlet, tangent2,
+                                 shape, half_a, half_b)
+        if event == EVENT_NONE:
+            continue
+        slot = m
+        new_id = next_id
+        if event == EVENT_ENTER_SPAWN:
+            if m >= capacity:
+                overflow = True
+                continue
+            m += 1
+            next_id += 1
+        apply_buffer_event(a, event, zi, slot, new_id, pos, vel, rho, mass, kind, zone, tracer, ident, normal, width,
+                           zone_tracer)
+        if event_mass_in(event):
+            mass_in[zi] += mass[a]
+        elif event_mass_out(event):
+            mass_out[zi] += mass[a]
     return m, next_id, overflow
 
 

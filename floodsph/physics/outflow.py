@@ -32,6 +32,8 @@ weight Σ V_j W below ``MIN_FLUID_WEIGHT`` (free surface, drained outlet) do not
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit, prange
 
@@ -71,101 +73,140 @@ def reference_pressure(hydrostatic, rho0, g, water_level, z_j, p_line, g_n, d_j)
     return p_line + rho0 * g_n * d_j
 
 
+@njit(inline="always", cache=True)
+def particle_pressure_excess(p, pos, rho, mass, kind, zone, cell_start, origin, inv_cell, nx, n1, kern, zone_origin,
+                             zone_normal, feedback_speed, rho_mode, density_value, water_level, rho0, b_tait, gamma,
+                             gravity):
+    """(ΔP_p [Pa], valid) of 2D particle p (the module docstring's Shepard average of P_j − P_ref(x_j)
+    at its ghost node); (0, False) unless p is a buffer particle of a feedback zone whose ghost node
+    has a Shepard weight ≥ MIN_FLUID_WEIGHT. Written once for the CPU loop and the CUDA kernel."""
+    if kind[p] != KIND_BUFFER:
+        return 0.0, False
+    zp = zone[p]
+    if feedback_speed[zp] <= 0.0:
+        return 0.0, False
+    inv_h = kern[1]
+    alpha_d = kern[2]
+    support2 = 4.0 * kern[0] * kern[0]
+    g = math.sqrt(gravity[0] * gravity[0] + gravity[1] * gravity[1])  # math, not np: it compiles for CUDA too
+    xg0, xg1 = ghost_node(pos, p, zone_origin, zone_normal, zp)
+    nrm0 = zone_normal[zp, 0]
+    nrm1 = zone_normal[zp, 1]
+    lo0, hi0, lo1, hi1 = stencil_2d(xg0, xg1, origin, inv_cell, nx, n1)
+    hydrostatic = rho_mode[zp] == DENSITY_HYDROSTATIC
+    p_line = tait_pressure(density_value[zp], rho0, b_tait, gamma)
+    g_n = gravity[0] * nrm0 + gravity[1] * nrm1
+    sw = 0.0
+    sp = 0.0
+    for j1 in range(lo1, hi1):
+        first, last = row_particles(cell_start, j1, 0, nx, n1, lo0, hi0)
+        for j in range(first, last):
+            if kind[j] != KIND_FLUID:
+                continue
+            d0 = pos[j, 0] - xg0
+            d1 = pos[j, 1] - xg1
+            r2 = d0 * d0 + d1 * d1
+            if r2 >= support2:
+                continue
+            w = mass[j] / rho[j] * wendland_w(r2, inv_h, alpha_d)
+            d_j = (pos[j, 0] - zone_origin[zp, 0]) * nrm0 + (pos[j, 1] - zone_origin[zp, 1]) * nrm1
+            p_ref = reference_pressure(hydrostatic, rho0, g, water_level[zp], pos[j, 1], p_line, g_n, d_j)
+            sw += w
+            sp += w * (tait_pressure(rho[j], rho0, b_tait, gamma) - p_ref)
+    if sw < MIN_FLUID_WEIGHT:
+        return 0.0, False
+    return sp / sw, True
+
+
 # arrays one by one, not in tuples: see the note above rhs._particle_rates (Numba parfors and tuples)
 @njit(parallel=True, fastmath=True, cache=True)
 def _ghost_pressure_excess(pos, rho, mass, kind, zone, n, cell_start, origin, inv_cell, nx, n1, kern,
                            zone_origin, zone_normal, feedback_speed, rho_mode, density_value, water_level,
                            rho0, b_tait, gamma, gravity, excess, valid):
+    for p in prange(n):
+        excess[p], valid[p] = particle_pressure_excess(p, pos, rho, mass, kind, zone, cell_start, origin, inv_cell, nx,
+                                                       n1, kern, zone_origin, zone_normal, feedback_speed, rho_mode,
+                                                       density_value, water_level, rho0, b_tait, gamma, gravity)
+
+
+@njit(inline="always", cache=True)
+def particle_pressure_excess_3d(p, pos, rho, mass, kind, zone, cell_start, origin, inv_cell, nx, n1, n2, kern,
+                                zone_origin, zone_normal, feedback_speed, rho_mode, density_value, water_level, rho0,
+                                b_tait, gamma, gravity):
+    """The 3D twin of :func:`particle_pressure_excess` (ghost nodes through the zone's plane, as the 3D
+    buffer extrapolation's), the last axis vertical."""
+    if kind[p] != KIND_BUFFER:
+        return 0.0, False
+    zp = zone[p]
+    if feedback_speed[zp] <= 0.0:
+        return 0.0, False
     inv_h = kern[1]
     alpha_d = kern[2]
     support2 = 4.0 * kern[0] * kern[0]
-    g = np.sqrt(gravity[0] * gravity[0] + gravity[1] * gravity[1])
-    for p in prange(n):
-        excess[p] = 0.0
-        valid[p] = False
-        if kind[p] != KIND_BUFFER:
-            continue
-        zp = zone[p]
-        if feedback_speed[zp] <= 0.0:
-            continue
-        xg0, xg1 = ghost_node(pos, p, zone_origin, zone_normal, zp)
-        nrm0 = zone_normal[zp, 0]
-        nrm1 = zone_normal[zp, 1]
-        lo0, hi0, lo1, hi1 = stencil_2d(xg0, xg1, origin, inv_cell, nx, n1)
-        hydrostatic = rho_mode[zp] == DENSITY_HYDROSTATIC
-        p_line = tait_pressure(density_value[zp], rho0, b_tait, gamma)
-        g_n = gravity[0] * nrm0 + gravity[1] * nrm1
-        sw = 0.0
-        sp = 0.0
+    g = math.sqrt(gravity[0] * gravity[0] + gravity[1] * gravity[1] + gravity[2] * gravity[2])
+    xg0, xg1, xg2 = ghost_node_3d(pos, p, zone_origin, zone_normal, zp)
+    lo0, hi0, lo1, hi1, lo2, hi2 = stencil_3d(xg0, xg1, xg2, origin, inv_cell, nx, n1, n2)
+    hydrostatic = rho_mode[zp] == DENSITY_HYDROSTATIC
+    p_line = tait_pressure(density_value[zp], rho0, b_tait, gamma)
+    g_n = gravity[0] * zone_normal[zp, 0] + gravity[1] * zone_normal[zp, 1] + gravity[2] * zone_normal[zp, 2]
+    sw = 0.0
+    sp = 0.0
+    for j2 in range(lo2, hi2):
         for j1 in range(lo1, hi1):
-            first, last = row_particles(cell_start, j1, 0, nx, n1, lo0, hi0)
+            first, last = row_particles(cell_start, j1, j2, nx, n1, lo0, hi0)
             for j in range(first, last):
                 if kind[j] != KIND_FLUID:
                     continue
                 d0 = pos[j, 0] - xg0
                 d1 = pos[j, 1] - xg1
-                r2 = d0 * d0 + d1 * d1
+                d2 = pos[j, 2] - xg2
+                r2 = d0 * d0 + d1 * d1 + d2 * d2
                 if r2 >= support2:
                     continue
                 w = mass[j] / rho[j] * wendland_w(r2, inv_h, alpha_d)
-                d_j = (pos[j, 0] - zone_origin[zp, 0]) * nrm0 + (pos[j, 1] - zone_origin[zp, 1]) * nrm1
-                p_ref = reference_pressure(hydrostatic, rho0, g, water_level[zp], pos[j, 1], p_line, g_n, d_j)
+                d_j = ((pos[j, 0] - zone_origin[zp, 0]) * zone_normal[zp, 0]
+                       + (pos[j, 1] - zone_origin[zp, 1]) * zone_normal[zp, 1]
+                       + (pos[j, 2] - zone_origin[zp, 2]) * zone_normal[zp, 2])
+                p_ref = reference_pressure(hydrostatic, rho0, g, water_level[zp], pos[j, 2], p_line, g_n, d_j)
                 sw += w
                 sp += w * (tait_pressure(rho[j], rho0, b_tait, gamma) - p_ref)
-        if sw < MIN_FLUID_WEIGHT:
-            continue
-        excess[p] = sp / sw
-        valid[p] = True
+    if sw < MIN_FLUID_WEIGHT:
+        return 0.0, False
+    return sp / sw, True
 
 
 @njit(parallel=True, fastmath=True, cache=True)
 def _ghost_pressure_excess_3d(pos, rho, mass, kind, zone, n, cell_start, origin, inv_cell, nx, n1, n2, kern,
                               zone_origin, zone_normal, feedback_speed, rho_mode, density_value, water_level,
                               rho0, b_tait, gamma, gravity, excess, valid):
-    """The 3D twin of :func:`_ghost_pressure_excess` (ghost nodes through the zone's plane, as the 3D buffer
-    extrapolation's), the last axis vertical."""
-    inv_h = kern[1]
-    alpha_d = kern[2]
-    support2 = 4.0 * kern[0] * kern[0]
-    g = np.sqrt(gravity[0] * gravity[0] + gravity[1] * gravity[1] + gravity[2] * gravity[2])
+    """The 3D twin of :func:`_ghost_pressure_excess` (per particle: :func:`particle_pressure_excess_3d`)."""
     for p in prange(n):
-        excess[p] = 0.0
-        valid[p] = False
-        if kind[p] != KIND_BUFFER:
-            continue
-        zp = zone[p]
-        if feedback_speed[zp] <= 0.0:
-            continue
-        xg0, xg1, xg2 = ghost_node_3d(pos, p, zone_origin, zone_normal, zp)
-        lo0, hi0, lo1, hi1, lo2, hi2 = stencil_3d(xg0, xg1, xg2, origin, inv_cell, nx, n1, n2)
-        hydrostatic = rho_mode[zp] == DENSITY_HYDROSTATIC
-        p_line = tait_pressure(density_value[zp], rho0, b_tait, gamma)
-        g_n = gravity[0] * zone_normal[zp, 0] + gravity[1] * zone_normal[zp, 1] + gravity[2] * zone_normal[zp, 2]
-        sw = 0.0
-        sp = 0.0
-        for j2 in range(lo2, hi2):
-            for j1 in range(lo1, hi1):
-                first, last = row_particles(cell_start, j1, j2, nx, n1, lo0, hi0)
-                for j in range(first, last):
-                    if kind[j] != KIND_FLUID:
-                        continue
-                    d0 = pos[j, 0] - xg0
-                    d1 = pos[j, 1] - xg1
-                    d2 = pos[j, 2] - xg2
-                    r2 = d0 * d0 + d1 * d1 + d2 * d2
-                    if r2 >= support2:
-                        continue
-                    w = mass[j] / rho[j] * wendland_w(r2, inv_h, alpha_d)
-                    d_j = ((pos[j, 0] - zone_origin[zp, 0]) * zone_normal[zp, 0]
-                           + (pos[j, 1] - zone_origin[zp, 1]) * zone_normal[zp, 1]
-                           + (pos[j, 2] - zone_origin[zp, 2]) * zone_normal[zp, 2])
-                    p_ref = reference_pressure(hydrostatic, rho0, g, water_level[zp], pos[j, 2], p_line, g_n, d_j)
-                    sw += w
-                    sp += w * (tait_pressure(rho[j], rho0, b_tait, gamma) - p_ref)
-        if sw < MIN_FLUID_WEIGHT:
-            continue
-        excess[p] = sp / sw
-        valid[p] = True
+        excess[p], valid[p] = particle_pressure_excess_3d(p, pos, rho, mass, kind, zone, cell_start, origin, inv_cell,
+                                                          nx, n1, n2, kern, zone_origin, zone_normal, feedback_speed,
+                                                          rho_mode, density_value, water_level, rho0, b_tait, gamma,
+                                                          gravity)
+
+
+@njit(inline="always", cache=True)
+def zone_correction_speed(zi, total, count, feedback_speed, rho0):
+    """ΔP/(ρ0 c_ref) [m/s] of zone zi, ΔP = total[zi]/count[zi] the mean excess over its valid ghost nodes
+    (0 with none, or without feedback)."""
+    if count[zi] > 0.0 and feedback_speed[zi] > 0.0:
+        return total[zi] / count[zi] / (rho0 * feedback_speed[zi])
+    return 0.0
+
+
+@njit(inline="always", cache=True)
+def correct_buffer_velocity(p, vel, kind, zone, total, count, zone_normal, feedback_speed, rho0):
+    """v_p ← v_p − n ΔP/(ρ0 c_ref) for buffer particle p (:func:`zone_correction_speed` of its zone).
+    Written once for the CPU loop and the CUDA kernel."""
+    if kind[p] != KIND_BUFFER:
+        return
+    zi = zone[p]
+    du = zone_correction_speed(zi, total, count, feedback_speed, rho0)
+    if du != 0.0:
+        for k in range(vel.shape[1]):
+            vel[p, k] -= du * zone_normal[zi, k]
 
 
 @njit(cache=True)
@@ -181,14 +222,9 @@ def apply_outflow_feedback(vel, kind, zone, n, excess, valid, zone_normal, feedb
             count[zone[p]] += 1.0
     du = np.zeros(nz)
     for zi in range(nz):
-        if count[zi] > 0.0 and feedback_speed[zi] > 0.0:
-            du[zi] = total[zi] / count[zi] / (rho0 * feedback_speed[zi])
+        du[zi] = zone_correction_speed(zi, total, count, feedback_speed, rho0)
     for p in range(n):
-        if kind[p] == KIND_BUFFER:
-            zi = zone[p]
-            if du[zi] != 0.0:
-                for k in range(vel.shape[1]):
-                    vel[p, k] -= du[zi] * zone_normal[zi, k]
+        correct_buffer_velocity(p, vel, kind, zone, total, count, zone_normal, feedback_speed, rho0)
     return du
 
 

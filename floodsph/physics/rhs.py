@@ -63,11 +63,17 @@ def particle_state(rho, mass, n, rho0, b_tait, c0, gamma, press, sound, prr, vol
     """What the pair terms read of each live particle, in one pass per rate evaluation: pressure
     (eq. 12), sound speed, P/ρ² and the volume V_a = m_a/ρ_a (the pair terms read V_b, not m_b/ρ_b)."""
     for a in prange(n):
-        p, c, q = tait_state(rho[a], rho0, b_tait, c0, gamma)
-        press[a] = p
-        sound[a] = c
-        prr[a] = q
-        vol[a] = mass[a] / rho[a]
+        particle_state_of(a, rho, mass, rho0, b_tait, c0, gamma, press, sound, prr, vol)
+
+
+@njit(inline="always", cache=True)
+def particle_state_of(a, rho, mass, rho0, b_tait, c0, gamma, press, sound, prr, vol):
+    """Row ``a`` of :func:`particle_state` (written once for the CPU loop and the CUDA kernel)."""
+    p, c, q = tait_state(rho[a], rho0, b_tait, c0, gamma)
+    press[a] = p
+    sound[a] = c
+    prr[a] = q
+    vol[a] = mass[a] / rho[a]
 
 
 class RateOutput(NamedTuple):
@@ -131,81 +137,91 @@ def particle_rates(state, n, cells, consts, gravity, out):
 @njit(parallel=True, fastmath=True, cache=True)
 def _particle_rates(pos, vel, rho, mass, kind, prr, sound, tau, vol, n, cell_start, origin, inv_cell, nx, n1, n2,
                     consts, gravity, acc, drho, visc_max):
+    for a in prange(n):
+        gather_particle_rates(a, pos, vel, rho, mass, kind, prr, sound, tau, vol, cell_start, origin, inv_cell, nx, n1,
+                              n2, consts, gravity, acc, drho, visc_max)
+
+
+@njit(inline="always", cache=True)
+def gather_particle_rates(a, pos, vel, rho, mass, kind, prr, sound, tau, vol, cell_start, origin, inv_cell, nx, n1, n2,
+                          consts, gravity, acc, drho, visc_max):
+    """Rates of particle ``a`` (gather: it sums over all its neighbours), into ``acc[a]``, ``drho[a]`` and
+    ``visc_max[a]``: the body of :func:`particle_rates`, written once for the CPU loop and the CUDA
+    kernel (floodsph.cuda.kernels), one particle per thread."""
     h, inv_h, fac_grad, support2, alpha, eta2, ddt_mode, ddt_coef, rho0, hydro_coef, inv_gamma, wall_visc = (
         consts.h, consts.inv_h, consts.fac_grad, consts.support2, consts.alpha, consts.eta2, consts.ddt_mode,
         consts.ddt_coef, consts.rho0, consts.hydro_coef, consts.inv_gamma, consts.wall_visc)
     visc_mode = consts.visc_mode
     nu0 = consts.nu0
     dim = len(gravity)
-    for a in prange(n):
-        ka = kind[a]
-        ax0 = 0.0
-        ax1 = 0.0
-        ax2 = 0.0
-        drho_a = 0.0
-        ddt_a = 0.0
-        vmax_a = 0.0
-        if gets_density_rate(ka):
-            lo0, hi0, lo1, hi1, lo2, hi2 = particle_stencil(pos, a, origin, inv_cell, nx, n1, n2)
-            rho_a = rho[a]
-            prr_a = prr[a]
-            c_a = sound[a]
-            for j2 in range(lo2, hi2):
-                for j1 in range(lo1, hi1):
-                    first, last = row_particles(cell_start, j1, j2, nx, n1, lo0, hi0)
-                    for b in range(first, last):
-                        if b == a:
-                            continue
-                        kb = kind[b]
-                        if not pair_interacts(ka, kb):
-                            continue
-                        d0, d1, d2, r2, vr = pair_separation(pos, vel, a, b, dim)
-                        if not in_support(r2, support2):
-                            continue
-                        fab = wendland_f(r2, inv_h, fac_grad)
-                        mb = mass[b]
-                        drho_a += continuity_term(mb, vr, fab)
-                        if not gets_acceleration(ka):
-                            continue
-                        rho_b = rho[b]
-                        inv_r2e = 1.0 / (r2 + eta2)
-                        mu = viscous_mu(h, vr, inv_r2e)
-                        vmax_a = max(vmax_a, viscous_dt_term(mu))
-                        pi_ab = artificial_viscosity(mu, c_a, sound[b], rho_a, rho_b, alpha) * viscosity_factor(
-                            ka, kb, wall_visc)
-                        coef = -mb * momentum_coefficient(prr_a, prr[b], pi_ab, fab)
-                        ax0 += coef * d0
-                        ax1 += coef * d1
-                        ax2 += coef * d2
-                        if visc_mode != VISC_ARTIFICIAL:
-                            # loop-invariant branch, as δ-SPH below: the artificial loop has neither term
-                            fv = mb * viscosity_factor(ka, kb, wall_visc)
-                            lam = fv * laminar_viscosity(nu0, rho_a, rho_b, fab, r2, inv_r2e)
-                            u0, u1, u2 = pair_velocity(vel, a, b, dim)
-                            ax0 += lam * u0
-                            ax1 += lam * u1
-                            ax2 += lam * u2
-                            if visc_mode == VISC_LAMINAR_SPS:
-                                s00, s11, s22, s01, s02, s12 = pair_sps_stress(tau, a, b, dim)
-                                f0, f1, f2 = sps_force(s00, s11, s22, s01, s02, s12, d0, d1, d2, fab)
-                                ax0 += fv * f0
-                                ax1 += fv * f1
-                                ax2 += fv * f2
-                        if ddt_mode != DDT_NONE and pair_diffuses(ka, kb):
-                            # loop-invariant branch: LLVM unswitches it, the "none" loop has no δ-SPH
-                            psi_ab = density_diffusion_psi(ddt_mode, rho_a, rho_b, d2 if dim == 3 else d1,
-                                                           rho0, hydro_coef, inv_gamma)
-                            ddt_a += density_diffusion_term(psi_ab, fab, r2, inv_r2e, vol[b])
-        if gets_acceleration(ka):
-            acc[a, 0] = ax0 + gravity[0]
-            acc[a, 1] = ax1 + gravity[1]
-            if dim == 3:
-                acc[a, 2] = ax2 + gravity[2]
-        else:
-            for k in range(dim):
-                acc[a, k] = 0.0
-        drho[a] = drho_a + ddt_coef * ddt_a
-        visc_max[a] = vmax_a
+    ka = kind[a]
+    ax0 = 0.0
+    ax1 = 0.0
+    ax2 = 0.0
+    drho_a = 0.0
+    ddt_a = 0.0
+    vmax_a = 0.0
+    if gets_density_rate(ka):
+        lo0, hi0, lo1, hi1, lo2, hi2 = particle_stencil(pos, a, origin, inv_cell, nx, n1, n2)
+        rho_a = rho[a]
+        prr_a = prr[a]
+        c_a = sound[a]
+        for j2 in range(lo2, hi2):
+            for j1 in range(lo1, hi1):
+                first, last = row_particles(cell_start, j1, j2, nx, n1, lo0, hi0)
+                for b in range(first, last):
+                    if b == a:
+                        continue
+                    kb = kind[b]
+                    if not pair_interacts(ka, kb):
+                        continue
+                    d0, d1, d2, r2, vr = pair_separation(pos, vel, a, b, dim)
+                    if not in_support(r2, support2):
+                        continue
+                    fab = wendland_f(r2, inv_h, fac_grad)
+                    mb = mass[b]
+                    drho_a += continuity_term(mb, vr, fab)
+                    if not gets_acceleration(ka):
+                        continue
+                    rho_b = rho[b]
+                    inv_r2e = 1.0 / (r2 + eta2)
+                    mu = viscous_mu(h, vr, inv_r2e)
+                    vmax_a = max(vmax_a, viscous_dt_term(mu))
+                    pi_ab = artificial_viscosity(mu, c_a, sound[b], rho_a, rho_b, alpha) * viscosity_factor(
+                        ka, kb, wall_visc)
+                    coef = -mb * momentum_coefficient(prr_a, prr[b], pi_ab, fab)
+                    ax0 += coef * d0
+                    ax1 += coef * d1
+                    ax2 += coef * d2
+                    if visc_mode != VISC_ARTIFICIAL:
+                        # loop-invariant branch, as δ-SPH below: the artificial loop has neither term
+                        fv = mb * viscosity_factor(ka, kb, wall_visc)
+                        lam = fv * laminar_viscosity(nu0, rho_a, rho_b, fab, r2, inv_r2e)
+                        u0, u1, u2 = pair_velocity(vel, a, b, dim)
+                        ax0 += lam * u0
+                        ax1 += lam * u1
+                        ax2 += lam * u2
+                        if visc_mode == VISC_LAMINAR_SPS:
+                            s00, s11, s22, s01, s02, s12 = pair_sps_stress(tau, a, b, dim)
+                            f0, f1, f2 = sps_force(s00, s11, s22, s01, s02, s12, d0, d1, d2, fab)
+                            ax0 += fv * f0
+                            ax1 += fv * f1
+                            ax2 += fv * f2
+                    if ddt_mode != DDT_NONE and pair_diffuses(ka, kb):
+                        # loop-invariant branch: LLVM unswitches it, the "none" loop has no δ-SPH
+                        psi_ab = density_diffusion_psi(ddt_mode, rho_a, rho_b, d2 if dim == 3 else d1,
+                                                       rho0, hydro_coef, inv_gamma)
+                        ddt_a += density_diffusion_term(psi_ab, fab, r2, inv_r2e, vol[b])
+    if gets_acceleration(ka):
+        acc[a, 0] = ax0 + gravity[0]
+        acc[a, 1] = ax1 + gravity[1]
+        if dim == 3:
+            acc[a, 2] = ax2 + gravity[dim - 1]  # (an index the typing of an inlined body accepts in 2D)
+    else:
+        for k in range(dim):
+            acc[a, k] = 0.0
+    drho[a] = drho_a + ddt_coef * ddt_a
+    visc_max[a] = vmax_a
 
 
 @njit(parallel=True, fastmath=True, cache=True)
@@ -214,10 +230,19 @@ def time_step_limits(acc, visc_max, kind, n):
     amax2 = 0.0
     vmax = 0.0
     for a in prange(n):
-        if kind[a] == KIND_FLUID:
-            s = 0.0
-            for k in range(acc.shape[1]):
-                s += acc[a, k] * acc[a, k]
-            amax2 = max(amax2, s)
-            vmax = max(vmax, visc_max[a])
+        a2, v = step_limit_terms(a, acc, visc_max, kind)
+        amax2 = max(amax2, a2)
+        vmax = max(vmax, v)
     return math.sqrt(amax2), vmax
+
+
+@njit(inline="always", cache=True)
+def step_limit_terms(a, acc, visc_max, kind):
+    """(|a_a|² [m²/s⁴], visc_max[a] [m/s]) of a fluid particle, (0, 0) for the others: what
+    :func:`time_step_limits` maximises (written once for the CPU reduction and the CUDA one)."""
+    if kind[a] != KIND_FLUID:
+        return 0.0, 0.0
+    s = 0.0
+    for k in range(acc.shape[1]):
+        s += acc[a, k] * acc[a, k]
+    return s, visc_max[a]
