@@ -39,20 +39,11 @@ from ..physics.open_bc import (
 )
 from ..physics.outflow import correct_buffer_velocity, particle_pressure_excess, particle_pressure_excess_3d
 from ..physics.zones import ZoneArrays
+from .kernels import fill
 from .runtime import THREADS, arr, blocks, cuda_module
 from .scan import MAX_CHUNKS, inclusive_scan
 
 cuda = cuda_module()
-
-
-# --- small utilities -----------------------------------------------------------------------------
-
-@cuda.jit
-def fill_float64(values, m, value):
-    """values[:m] = value."""
-    i = cuda.grid(1)
-    if i < m:
-        values[i] = value
 
 
 # --- mDBC walls (physics/mdbc.py) ------------------------------------------------------------------
@@ -328,7 +319,7 @@ class DeviceOpenBoundaries:
 
     def _zero(self, *arrays) -> None:
         for x in arrays:
-            fill_float64[blocks(x.shape[0]), THREADS](x, x.shape[0], 0.0)
+            fill[blocks(x.shape[0]), THREADS](x, x.shape[0], 0.0)
 
     def assign(self, dev, cells, zone_vel) -> None:
         """Buffer velocity and density of ``dev`` (sorted by ``cells``), as ``OpenBoundaries.assign``: imposed
@@ -419,7 +410,7 @@ def ptx_signatures(dim: int, float_type=float64) -> dict:
     kern = types.UniTuple(float64, 4)
     cells = (i1, d1, float64, int64, int64) + ((int64,) if dim == 3 else ())
     zone_geometry = (d2, d2, d2, d1, d1, boolean[::1], d2, i1, d1, d1)
-    out = {"fill_float64": (fill_float64, (d1, int64, float64))}
+    out = {"fill": (fill, (d1, int64, float64))}
     mdbc = mdbc_walls_3d if dim == 3 else mdbc_walls_2d
     out[mdbc.__name__] = (mdbc, (f2, f2, f1, f1, k1, i1, int64) + cells
                           + (kern, d2, d2, float64, int64, float64, int64, k1))

@@ -27,8 +27,8 @@ _sps_particle_inline = njit(inline="always", cache=True)(_sps_particle.py_func)
 # --- small utilities -----------------------------------------------------------------------------
 
 @cuda.jit
-def fill_int64(values, m, value):
-    """values[:m] = value."""
+def fill(values, m, value):
+    """values[:m] = value (any dtype: compiled per argument type)."""
     i = cuda.grid(1)
     if i < m:
         values[i] = value

@@ -177,7 +177,7 @@ class CudaStepper:
         n = d.n
         _, inv_cell, nx, n1, n2 = self.grid_tuple
         m = self.n_cells + 2
-        K.fill_int64[blocks(m), K.THREADS](self.cell_start, m, 0)
+        K.fill[blocks(m), K.THREADS](self.cell_start, m, 0)
         if n:
             K.bin_particles[blocks(n), K.THREADS](d.pos, d.kind, n, self.origin, inv_cell, nx, n1, n2, self.cell,
                                                   self.rank, self.cell_start)
