@@ -298,6 +298,12 @@ class DeviceOpenBoundaries:
         self.partial = cuda.device_array(MAX_CHUNKS + 1, dtype=np.int64)
         self.flags = cuda.device_array(1, dtype=np.int64)
         self.method_used = cuda.device_array(1, dtype=np.int8)
+        ext, fb = host.extrapolator, host.feedback
+        self.extrapolate = host._has_extrapolated and ext is not None
+        if self.extrapolate:
+            self.ext_kern = tuple(float(k) for k in ext.kern)
+            self.ext_det_min, self.ext_n_shepard_min = float(ext.det_min), int(ext.n_shepard_min)
+        self.fb_kern = tuple(float(k) for k in fb.kern) if fb is not None else None
         self.upload_masses()
 
     def upload_masses(self) -> None:
@@ -337,24 +343,18 @@ class DeviceOpenBoundaries:
         impose_buffers[nb, THREADS](dev.pos, dev.vel, dev.rho, dev.kind, dev.zone, n, self.zone_vel, z.velocity_mode,
                                     z.density_mode, z.density_value, z.water_level, self.rho0, self.b_tait,
                                     self.gamma, self.g)
-        ext = self.host.extrapolator
-        if self.host._has_extrapolated and ext is not None:
-            kern = tuple(float(k) for k in ext.kern)
+        if self.extrapolate:
+            zone_args = (self.ext_kern, z.origin, z.normal, z.velocity_mode, z.density_mode, self.ext_det_min,
+                         self.ext_n_shepard_min, self.method_used)
             if self.dim == 3:
                 extrapolate_buffers_3d[nb, THREADS](dev.pos, dev.vel, dev.rho, dev.mass, dev.kind, dev.zone, n,
-                                                    cell_start, origin, inv_cell, nx, n1, n2, kern, z.origin, z.normal,
-                                                    z.velocity_mode, z.density_mode, float(ext.det_min),
-                                                    int(ext.n_shepard_min), self.method_used)
+                                                    cell_start, origin, inv_cell, nx, n1, n2, *zone_args)
             else:
                 extrapolate_buffers_2d[nb, THREADS](dev.pos, dev.vel, dev.rho, dev.mass, dev.kind, dev.zone, n,
-                                                    cell_start, origin, inv_cell, nx, n1, kern, z.origin, z.normal,
-                                                    z.velocity_mode, z.density_mode, float(ext.det_min),
-                                                    int(ext.n_shepard_min), self.method_used)
-        fb = self.host.feedback
-        if fb is not None:
+                                                    cell_start, origin, inv_cell, nx, n1, *zone_args)
+        if self.fb_kern is not None:
             self._zero(self.dp_total, self.dp_count)
-            kern = tuple(float(k) for k in fb.kern)
-            zone_args = (kern, z.origin, z.normal, z.feedback_speed, z.density_mode, z.density_value, z.water_level,
+            zone_args = (self.fb_kern, z.origin, z.normal, z.feedback_speed, z.density_mode, z.density_value, z.water_level,
                          self.rho0, self.b_tait, self.gamma, self.gravity, self.dp_total, self.dp_count)
             if self.dim == 3:
                 pressure_excess_3d[nb, THREADS](dev.pos, dev.rho, dev.mass, dev.kind, dev.zone, n, cell_start, origin,

@@ -14,7 +14,7 @@ from ..integrate.symplectic import correct_particle, predict_particle
 from ..nnps.cell_list import gather_particle, particle_cell
 from ..physics.rhs import gather_particle_rates, particle_state_of, step_limit_terms
 from ..physics.viscosity import _sps_particle
-from .runtime import THREADS, arr, cuda_module
+from .runtime import SIMULATOR, THREADS, arr, cuda_module
 
 cuda = cuda_module()
 
@@ -114,19 +114,11 @@ def particle_rates(pos, vel, rho, mass, kind, prr, sound, tau, vol, n, cell_star
                               arr(drho), arr(visc_max))
 
 
-@cuda.jit
-def sps_stress(pos, vel, rho, mass, kind, n, cell_start, origin, inv_cell, nx, n1, n2, inv_h, fac_grad, support2,
-               wall_visc, smag2, blin, dim, tau, nu_t_max):
-    """τ/ρ² of every fluid particle (:func:`~floodsph.physics.viscosity._sps_particle`) and max ν_t into
-    ``nu_t_max[0]`` (a shared-memory tree per block, then one atomic per block)."""
-    a = cuda.grid(1)
-    nu_t = 0.0
-    if a < n:
-        nu_t = _sps_particle_inline(a, arr(pos), arr(vel), arr(rho), arr(mass), arr(kind), arr(cell_start), arr(origin),
-                             inv_cell, nx, n1, n2, inv_h, fac_grad, support2, wall_visc, smag2, blin, dim, arr(tau))
-    sh = cuda.shared.array(THREADS, float64)
+def _block_max(value, sh):
+    """The maximum of ``value`` over the threads of the block, returned to every thread: a tree in the
+    shared array ``sh`` (THREADS float64). Every thread of the block must call it."""
     t = cuda.threadIdx.x
-    sh[t] = nu_t
+    sh[t] = value
     cuda.syncthreads()
     s = THREADS // 2
     while s > 0:
@@ -134,36 +126,45 @@ def sps_stress(pos, vel, rho, mass, kind, n, cell_start, origin, inv_cell, nx, n
             sh[t] = max(sh[t], sh[t + s])
         cuda.syncthreads()
         s //= 2
-    if t == 0:
-        cuda.atomic.max(nu_t_max, 0, sh[0])
+    return sh[0]
+
+
+#: :func:`_block_max` for the kernels: inlined into them on a GPU (a device function compiled on its own would
+#: need a device present to compile for), the Python function itself on the simulator (whose kernels are
+#: Python; a CPU Numba function cannot call the simulator's syncthreads)
+block_max = _block_max if SIMULATOR else njit(inline="always")(_block_max)
+
+
+@cuda.jit
+def sps_stress(pos, vel, rho, mass, kind, n, cell_start, origin, inv_cell, nx, n1, n2, inv_h, fac_grad, support2,
+               wall_visc, smag2, blin, dim, tau, nu_t_max):
+    """τ/ρ² of every fluid particle (:func:`~floodsph.physics.viscosity._sps_particle`) and max ν_t into
+    ``nu_t_max[0]`` (:func:`_block_max`, then one atomic per block)."""
+    a = cuda.grid(1)
+    nu_t = 0.0
+    if a < n:
+        nu_t = _sps_particle_inline(a, arr(pos), arr(vel), arr(rho), arr(mass), arr(kind), arr(cell_start), arr(origin),
+                                    inv_cell, nx, n1, n2, inv_h, fac_grad, support2, wall_visc, smag2, blin, dim,
+                                    arr(tau))
+    nu_t = block_max(nu_t, cuda.shared.array(THREADS, float64))
+    if cuda.threadIdx.x == 0:
+        cuda.atomic.max(nu_t_max, 0, nu_t)
 
 
 @cuda.jit
 def step_limits(acc, visc_max, kind, n, out):
     """out[0] = max |a|², out[1] = max viscous term over fluid particles (out zeroed by the caller):
-    :func:`~floodsph.physics.rhs.step_limit_terms`, a shared-memory tree per block, then one atomic per block
-    and value."""
+    :func:`~floodsph.physics.rhs.step_limit_terms`, :func:`_block_max`, then one atomic per block and value."""
     a = cuda.grid(1)
     a2 = 0.0
     v = 0.0
     if a < n:
         a2, v = step_limit_terms(a, arr(acc), arr(visc_max), arr(kind))
-    sh_a = cuda.shared.array(THREADS, float64)
-    sh_v = cuda.shared.array(THREADS, float64)
-    t = cuda.threadIdx.x
-    sh_a[t] = a2
-    sh_v[t] = v
-    cuda.syncthreads()
-    s = THREADS // 2
-    while s > 0:
-        if t < s:
-            sh_a[t] = max(sh_a[t], sh_a[t + s])
-            sh_v[t] = max(sh_v[t], sh_v[t + s])
-        cuda.syncthreads()
-        s //= 2
-    if t == 0:
-        cuda.atomic.max(out, 0, sh_a[0])
-        cuda.atomic.max(out, 1, sh_v[0])
+    a2 = block_max(a2, cuda.shared.array(THREADS, float64))
+    v = block_max(v, cuda.shared.array(THREADS, float64))
+    if cuda.threadIdx.x == 0:
+        cuda.atomic.max(out, 0, a2)
+        cuda.atomic.max(out, 1, v)
 
 
 # --- the symplectic step (integrate/symplectic.py) -----------------------------------------------

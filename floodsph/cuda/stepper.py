@@ -10,12 +10,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..integrate.symplectic import viscous_nu_max
 from ..integrate.timestep import time_step_limits
 from ..particles import KIND_DEAD, PARTICLE_FIELDS
 from ..physics.viscosity import VISC_LAMINAR_SPS, sps_width
 from . import kernels as K
 from .runtime import blocks, cuda_module, require_device
-from .scan import inclusive_scan
+from .scan import MAX_CHUNKS, inclusive_scan
 
 cuda = cuda_module()
 
@@ -98,7 +99,7 @@ class CudaStepper:
         self.n_cells = grid.n_cells
         self.origin = cuda.to_device(np.asarray(grid.origin, dtype=np.float64))
         self.cell_start = cuda.device_array(self.n_cells + 2, dtype=np.int64)
-        self.scan_partial = cuda.device_array(4097, dtype=np.int64)
+        self.scan_partial = cuda.device_array(MAX_CHUNKS + 1, dtype=np.int64)
         self.sps = self.pair_constants.visc_mode == VISC_LAMINAR_SPS
         self.mdbc = None
         self.open_bc = None
@@ -119,6 +120,7 @@ class CudaStepper:
         self.health_counts = cuda.device_array(3, dtype=np.int64)
         self.removed_mass = cuda.device_array(1, dtype=np.float64)
         self.removed = (0, 0, 0.0)
+        self.sps_nu_t_max = 0.0  #: max ν_t [m²/s] of the last rate evaluation (0 without SPS)
         self.dev: DeviceParticles | None = None
         self.scratch: DeviceParticles | None = None
         self._work_capacity = -1
@@ -253,8 +255,7 @@ class CudaStepper:
             if n:
                 K.step_limits[blocks(n), K.THREADS](self.acc, self.visc_max, d.kind, n, self.limits_out)
             acc2_max, visc_max = (float(v) for v in self.limits_out.copy_to_host())
-            nu_max = 0.0 if c.viscosity == "artificial" else c.nu + self.sps_nu_t_max
-            limits = time_step_limits(c.h, c.c0, float(np.sqrt(acc2_max)), visc_max, c.cfl, nu_max)
+            limits = time_step_limits(c.h, c.c0, float(np.sqrt(acc2_max)), visc_max, c.cfl, viscous_nu_max(c, self))
             dt = sim.integrator.dt_stats.record(limits, dt_cap)
         with timer.phase("update"):
             if n:

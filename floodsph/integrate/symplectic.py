@@ -107,9 +107,10 @@ class StepWork:
                 self.prr, self.vol, self.sps_tau]
 
 
-def viscous_nu_max(constants, work: StepWork) -> float:
+def viscous_nu_max(constants, work) -> float:
     """ν_max [m²/s] of the viscous time-step limit Δt_ν (timestep.py): 0 with artificial viscosity (no limit),
-    ν0 with "laminar", ν0 + max ν_t of the last rate evaluation with "laminar_sps"."""
+    ν0 with "laminar", ν0 + max ν_t of the last rate evaluation with "laminar_sps" (``work.sps_nu_t_max``:
+    a StepWork's, or the CUDA backend's stepper's)."""
     if constants.viscosity == "artificial":
         return 0.0
     return constants.nu + work.sps_nu_t_max
