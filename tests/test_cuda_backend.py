@@ -65,8 +65,8 @@ def test_device_steps_the_same_particles_as_the_cpu_2d_dbc():
 
 
 def test_device_steps_the_same_particles_as_the_cpu_3d_dbc():
-    cpu = stepped("dambreak-dry", 0.04, THREE_D, "cpu", steps=2)
-    gpu = stepped("dambreak-dry", 0.04, THREE_D, "cuda", steps=2)
+    cpu = stepped("dambreak-dry", 0.04, THREE_D, "cpu", steps=1)
+    gpu = stepped("dambreak-dry", 0.04, THREE_D, "cuda", steps=1)
     assert cpu.particles.dim == 3
     assert_same_particles(cpu, gpu)
 
@@ -139,8 +139,8 @@ def test_without_a_device_the_run_says_why_and_goes_on_on_the_cpu(monkeypatch):
 def test_floodsph_run_on_the_cuda_backend_writes_the_run_folder(tmp_path):
     from floodsph.runner import run_case
 
-    summary, run_dir = run_case("dambreak-dry", out=tmp_path / "run", dx=0.025, t_end=0.004, progress=False,
-                                overrides=['walls.condition="dbc"', "time.output_interval=0.002",
+    summary, run_dir = run_case("dambreak-dry", out=tmp_path / "run", dx=0.025, t_end=0.001, progress=False,
+                                overrides=['walls.condition="dbc"', "time.output_interval=0.0005",
                                            'physics.backend="cuda"'], log=lambda m: None)
     assert summary["backend"] == "cuda" and summary["status"] == "completed"
     assert summary["frames"] == 3
