@@ -213,11 +213,25 @@ def event_mass_out(event) -> bool:
     return event == EVENT_LEAVE or event == EVENT_JOIN
 
 
+@njit(parallel=True, cache=True)
+def buffer_events(pos, kind, zone, n, origin, tangent, normal, length, width, is_inlet, tangent2, shape, half_a,
+                  half_b, events, event_zone):
+    """events[a], event_zone[a] = :func:`buffer_event` of every live particle, in parallel (it reads only
+    particle a, so deciding every particle before any is changed is what the one-by-one rule gives).
+
+    A parallel pass, not a call per particle from the serial :func:`update_buffers`: there the call paid a
+    reference count on each array it reads, per particle (the bookkeeping of ``floodsph run jet-tank
+    --profile`` rose from 25 to 330 µs a step), which a parallel loop's body does not."""
+    for a in prange(n):
+        events[a], event_zone[a] = buffer_event(a, pos, kind, zone, origin, tangent, normal, length, width, is_inlet,
+                                                tangent2, shape, half_a, half_b)
+
+
 @njit(cache=True)
-def update_buffers(pos, vel, rho, mass, kind, zone, tracer, ident, n, next_id,
-                   origin, tangent, normal, length, width, is_inlet, zone_tracer, mass_in, mass_out,
-                   tangent2, shape, half_a, half_b):
-    """Convert, create and delete particles at the open boundaries after a step.
+def update_buffers(pos, vel, rho, mass, kind, zone, tracer, ident, n, next_id, events, event_zone, normal, width,
+                   zone_tracer, mass_in, mass_out):
+    """Convert, create and delete particles at the open boundaries after a step, by the ``events`` (and
+    their zones ``event_zone``) of :func:`buffer_events`.
 
     Returns (new live count, next free id, overflow). With no room left for a replacement, an
     inlet particle is left in its buffer (converted at a later step) and overflow is True, so the
@@ -229,10 +243,10 @@ def update_buffers(pos, vel, rho, mass, kind, zone, tracer, ident, n, next_id,
     overflow = False
     m = n
     for a in range(n):
-        event, zi = buffer_event(a, pos, kind, zone, origin, tangent, normal, length, width, is_inlet, tangent2,
-                                 shape, half_a, half_b)
+        event = events[a]
         if event == EVENT_NONE:
             continue
+        zi = event_zone[a]
         slot = m
         new_id = next_id
         if event == EVENT_ENTER_SPAWN:
@@ -260,6 +274,8 @@ class OpenBoundaries:
         self.extrapolator = extrapolator
         self.mass_in = np.zeros(len(self.zones))
         self.mass_out = np.zeros(len(self.zones))
+        self._events = np.zeros(0, dtype=np.int8)  #: update()'s work arrays: each particle's event and its zone
+        self._event_zone = np.zeros(0, dtype=np.int16)
         self.feedback = (OutflowFeedback(kernel_tuple(constants.dim, constants.h), constants)
                          if any(z.feedback_speed > 0.0 for z in self.zones) else None)
         #: run-time signed normal speed [m/s] of each zone (NaN: its configured velocity), see set_normal_speed
@@ -316,10 +332,14 @@ class OpenBoundaries:
         """Bookkeeping after a step (conversions, creation, deletion); True if it ran out of room."""
         a = self.arrays
         p = particles
+        if self._events.size < p.capacity:
+            self._events = np.zeros(p.capacity, dtype=np.int8)
+            self._event_zone = np.zeros(p.capacity, dtype=np.int16)
+        buffer_events(p.pos, p.kind, p.zone, p.n, a.origin, a.tangent, a.normal, a.length, a.width, a.is_inlet,
+                      a.tangent2, a.shape, a.half_a, a.half_b, self._events, self._event_zone)
         p.n, p.next_id, overflow = update_buffers(p.pos, p.vel, p.rho, p.mass, p.kind, p.zone, p.tracer, p.ident, p.n,
-                                        p.next_id, a.origin, a.tangent, a.normal, a.length,
-                                        a.width, a.is_inlet, a.tracer, self.mass_in, self.mass_out,
-                                        a.tangent2, a.shape, a.half_a, a.half_b)
+                                                  p.next_id, self._events, self._event_zone, a.normal, a.width,
+                                                  a.tracer, self.mass_in, self.mass_out)
         p.n = int(p.n)
         p.next_id = int(p.next_id)
         return bool(overflow)
