@@ -40,20 +40,23 @@ def scaled_case(particles: int, overrides=(), dim: int = 2):
 
 
 def run_bench(particles: int = 20000, steps: int = 200, overrides=(), pair_loop: str = "symmetric",
-              dim: int = 2, backend: str = "cpu", precision: str = "float64") -> dict:
+              dim: int = 2, backend: str = "cpu", precision: str = "float64", reuse_neighbours: bool = True) -> dict:
     """Time ``steps`` steps (cell list + two force evaluations + health check each).
 
     ``pair_loop`` = "gather" times the straightforward reference pair loop instead; ``dim`` = 3 the
     3D dam break; ``backend`` = "cuda" the CUDA backend (``precision`` its float type), whose device is
-    then named in the result (or, without one, why the bench ran on the CPU).
+    then named in the result (or, without one, why the bench ran on the CPU); ``reuse_neighbours`` = False
+    walks the cells in both evaluations of a step (Simulation).
     """
     case = scaled_case(particles, overrides, dim)
-    sim = Simulation(case, pair_loop=pair_loop, backend=backend, precision=precision)
+    sim = Simulation(case, pair_loop=pair_loop, backend=backend, precision=precision,
+                     reuse_neighbours=reuse_neighbours)
     sim.prepare()
     t0 = time.perf_counter()
     _step(sim)  # JIT compile or cache load
     warmup_s = time.perf_counter() - t0
     t0 = time.perf_counter()
+    reused_before = sim.rates.reused_evaluations
     particle_steps = fluid_steps = 0
     fluid = sim.particles.count(KIND_FLUID)  # the dry dam break neither gains nor loses particles
     for _ in range(steps):
@@ -80,6 +83,8 @@ def run_bench(particles: int = 20000, steps: int = 200, overrides=(), pair_loop:
         "warmup_s": warmup_s,
         "density_diffusion": case.constants.density_diffusion,
         "pair_loop": pair_loop if sim.backend == "cpu" else "gather (one thread per particle)",
+        # share of the steps whose second evaluation walked the first's recorded candidates
+        "neighbour_reuse": (sim.rates.reused_evaluations - reused_before) / steps if sim.backend == "cpu" else 0.0,
         "backend": sim.backend,
         "device": sim.backend_note if sim.backend == "cuda" else "",
         **({"backend_note": sim.backend_note} if sim.backend == "cpu" and sim.backend_note else {}),
@@ -93,12 +98,13 @@ DEFAULT_SCALING = (10_000, 30_000, 100_000, 300_000, 1_000_000)
 
 
 def run_scaling(sizes=DEFAULT_SCALING, particle_steps: float = 2e7, overrides=(), pair_loop: str = "symmetric",
-                dim: int = 2, backend: str = "cpu", precision: str = "float64") -> list[dict]:
+                dim: int = 2, backend: str = "cpu", precision: str = "float64",
+                reuse_neighbours: bool = True) -> list[dict]:
     """:func:`run_bench` over a range of particle counts, each for about ``particle_steps`` work."""
     rows = []
     for n in sizes:
         steps = int(max(10, min(500, particle_steps / n)))
-        r = run_bench(int(n), steps, overrides, pair_loop, dim, backend, precision)
+        r = run_bench(int(n), steps, overrides, pair_loop, dim, backend, precision, reuse_neighbours)
         r["wall_per_step_s"] = r["wall_time_s"] / steps
         rows.append(r)
     return rows

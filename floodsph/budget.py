@@ -35,12 +35,13 @@ def memory_per_particle(sim) -> float:
     return sum(a.nbytes for a in arrays) / sim.particles.capacity
 
 
-def bytes_per_particle(dim: int, threads: int | None = None, sps: bool = False) -> float:
+def bytes_per_particle(dim: int, threads: int | None = None, sps: bool = False, h_over_dx: float = 0.0) -> float:
     """:func:`memory_per_particle` of a run with ``threads`` pair-loop threads (default Numba's), from
     the solver's own arrays allocated for one particle: the same arrays a run of any size holds
-    (``sps``: with the SPS stress work array of physics.viscosity = "laminar_sps"). On one thread it
-    is exact; on more, the symmetric loop's chunk windows are taken at their bound, so it is an
-    upper bound."""
+    (``sps``: with the SPS stress work array of physics.viscosity = "laminar_sps"; ``h_over_dx`` > 0:
+    with the symmetric loop's neighbour record for that h/Δl, whose width grows with it). On one
+    thread it is exact; on more, the symmetric loop's chunk windows are taken at their bound, so it
+    is an upper bound."""
     import numba
     import numpy as np
 
@@ -48,14 +49,20 @@ def bytes_per_particle(dim: int, threads: int | None = None, sps: bool = False) 
     from floodsph.nnps.cell_list import CellGrid, CellList
     from floodsph.particles import ParticleSet
     from floodsph.physics.forces import BUFFER_ROWS_MAX
+    from floodsph.physics.rhs_symmetric import neighbour_width
+    from floodsph.simulation import CELL_MARGIN
 
+    record = []
+    if h_over_dx > 0.0:  # the neighbour record, (width,) int32, and its count
+        width = neighbour_width(dim, 2.0 * h_over_dx * CELL_MARGIN)
+        record = [np.zeros((1, width), np.int32), np.zeros(1, np.int32)]
     threads = numba.get_num_threads() if threads is None else threads
     buffer_rows = 1 if threads == 1 else int(math.ceil(BUFFER_ROWS_MAX))  # an upper bound on several threads
     one = SimpleNamespace(
         particles=ParticleSet.empty(dim, 1), scratch=ParticleSet.empty(dim, 1),
         integrator=SimpleNamespace(work=StepWork(1, dim, sps=sps)),  # sps: the SPS stress of "laminar_sps"
         cell_list=CellList(CellGrid(np.zeros(dim), 1.0, (1, 1, 1)), 1),
-        rates=SimpleNamespace(work_arrays=lambda: [np.zeros((buffer_rows, dim + 3))]),  # symmetric loop windows
+        rates=SimpleNamespace(work_arrays=lambda: [np.zeros((buffer_rows, dim + 3)), *record]),  # windows, record
         health=SimpleNamespace(work_arrays=lambda: [np.zeros(1, np.int8)]),
     )
     return memory_per_particle(one)
@@ -220,7 +227,8 @@ def estimate_budget(cfg: CaseConfig, threads: int | None = None) -> Budget:
     fluid, wall, buffer = particle_estimate(cfg)
     n = fluid + wall + buffer
     capacity = n + math.ceil(CAPACITY_HEADROOM * n) if cfg.open_boundary and math.isfinite(n) else n
-    bpp = bytes_per_particle(cfg.dim, threads, sps=cfg.physics.viscosity == "laminar_sps")
+    bpp = bytes_per_particle(cfg.dim, threads, sps=cfg.physics.viscosity == "laminar_sps",
+                             h_over_dx=cfg.h / cfg.particles.dx)
     memory = bpp * capacity + 8.0 * (cell_count(cfg) + 2)
     out = cfg.output
     frames = 1 + output_count(cfg.time.t_end, cfg.time.output_interval, cfg.time.output_times) \

@@ -193,7 +193,7 @@ def _cmd_bench(args) -> int:
         from .bench import run_scaling, write_scaling
 
         rows = run_scaling(overrides=overrides, pair_loop=args.pair_loop, dim=args.dim, backend=args.backend,
-                           precision=args.precision)
+                           precision=args.precision, reuse_neighbours=not args.walk_neighbours)
         for r in rows:
             print(f"{r['particles']:>9d} particles  {r['steps']:>4d} steps  {r['wall_per_step_s'] * 1e3:9.2f} ms/step  "
                   f"{r['particle_steps_per_s'] / 1e6:6.3f} M particle-steps/s  {r['memory_per_particle_bytes']:.0f} B/particle")
@@ -207,7 +207,7 @@ def _cmd_bench(args) -> int:
         print(f"error: --particles {args.particles}: the bench takes {lo} to {hi:,} particles", file=sys.stderr)
         return EXIT_BAD_INPUT
     result = run_bench(args.particles, args.steps, overrides=overrides, pair_loop=args.pair_loop, dim=args.dim,
-                       backend=args.backend, precision=args.precision)
+                       backend=args.backend, precision=args.precision, reuse_neighbours=not args.walk_neighbours)
     print(f"case                   {result['case']}")
     print(f"particles              {result['particles']}")
     print(f"steps                  {result['steps']}")
@@ -223,7 +223,9 @@ def _cmd_bench(args) -> int:
         print(f"precision              {result['precision']}")
     print(f"threads                {result['threads']}")
     print(f"density diffusion      {result['density_diffusion']}")
-    print(f"pair loop              {result['pair_loop']}")
+    reuse = (f" (second evaluation from the first's neighbours in {100 * result['neighbour_reuse']:.0f} % of the steps)"
+             if result["backend"] == "cpu" and result["pair_loop"] == "symmetric" else "")
+    print(f"pair loop              {result['pair_loop']}{reuse}")
     print(f"memory per particle    {result['memory_per_particle_bytes']:.0f} B")
     if args.json:
         write_summary(args.json, result)
@@ -311,6 +313,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="2 (default) or 3: the dam break extruded 0.146 m along y, DBC walls")
     b.add_argument("--pair-loop", choices=("symmetric", "gather"), default="symmetric",
                    help="pair loop to time: each pair once (default) or the gather reference path")
+    b.add_argument("--walk-neighbours", action="store_true",
+                   help="the symmetric loop walks the cells in both evaluations of a step instead of reusing "
+                   "the candidates the first recorded (the same rates; to time the difference)")
     b.add_argument("--backend", choices=("cpu", "cuda"), default="cpu",
                    help="cpu (default) or cuda: the whole step on an NVIDIA GPU (the device is named in the output)")
     b.add_argument("--precision", choices=("float64", "float32"), default="float64",

@@ -71,6 +71,8 @@ class Simulation:
     ``on_frame(index, time, particles)`` callbacks (writers, gauges) fire at every output time,
     including t = 0; ``progress`` is an object with ``update(dt, t, steps)`` and ``close()``.
     ``pair_loop`` selects the RateEvaluator's pair loop ("symmetric" or the "gather" reference).
+    ``reuse_neighbours``: the symmetric loop's second evaluation of a step walks the candidates its first
+    recorded (physics.rhs_symmetric; the same rates bit for bit); False walks the cells in both.
     ``profile``: time every phase of the step (floodsph.profiling); the summary then has a "profile" entry.
     ``on_sample(time, particles)`` callbacks (gauges sampled more often than the frames) fire at t = 0 and
     after the first step at or after each multiple of ``time.gauge_interval``, when the case sets one;
@@ -84,7 +86,8 @@ class Simulation:
     """
 
     def __init__(self, case, on_frame=(), progress=None, log=None, extrapolator=None, pair_loop: str = "symmetric",
-                 profile: bool = False, coupler=None, backend: str = "cpu", precision: str = "float64"):
+                 profile: bool = False, coupler=None, backend: str = "cpu", precision: str = "float64",
+                 reuse_neighbours: bool = True):
         self.case = case
         self.log = log or (lambda message: None)
         self.constants = case.constants
@@ -93,7 +96,7 @@ class Simulation:
         self.grid = CellGrid.covering(case.domain_min, case.domain_max, 2.0 * c.h * CELL_MARGIN)
         self.cell_list = CellList(self.grid, self.particles.capacity)
         self.scratch = ParticleSet.empty(self.particles.dim, self.particles.capacity)
-        self.rates = RateEvaluator(c, pair_loop=pair_loop)
+        self.rates = RateEvaluator(c, pair_loop=pair_loop, reuse_neighbours=reuse_neighbours)
         walls = case.config.walls
         self.mdbc = None
         if walls.condition == "mdbc":

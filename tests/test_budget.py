@@ -47,13 +47,14 @@ def test_bytes_per_particle_is_what_a_run_holds_on_one_thread_and_bounds_it_on_t
         for t in sorted({1, min(2, numba.config.NUMBA_NUM_THREADS)}):
             numba.set_num_threads(t)
             sim = Simulation(build_case(load_case_config("hydrostatic", dx=0.02)))
-            _step(sim)  # allocates the pair loop's chunk windows
+            _step(sim)  # allocates the pair loop's chunk windows and its neighbour record
             held[t] = memory_per_particle(sim)
     finally:
         numba.set_num_threads(threads)
-    assert bytes_per_particle(2, threads=1) == pytest.approx(held[1])
+    h_over_dx = sim.constants.h / sim.constants.dx
+    assert bytes_per_particle(2, threads=1, h_over_dx=h_over_dx) == pytest.approx(held[1])
     if 2 in held:
-        assert held[1] <= held[2] <= bytes_per_particle(2, threads=2)
+        assert held[1] <= held[2] <= bytes_per_particle(2, threads=2, h_over_dx=h_over_dx)
 
 
 def test_output_count_follows_the_schedule():

@@ -17,13 +17,16 @@ class OscillatorRates:
     omega = 2.0
     decay = 0.7
 
-    def evaluate(self, pos, vel, rho, particles, cell_list, work):
+    def evaluate(self, pos, vel, rho, particles, cell_list, work, neighbours="walk"):
         n = particles.n
         work.acc[:n] = -self.omega**2 * pos[:n]
         work.drho[:n] = -self.decay * rho[:n]
 
     def limits(self, work, particles):
         return 0.0, 0.0
+
+    def can_reuse(self, cell_list, n, max_displacement):
+        return False  # no neighbours to reuse: each evaluation is exact
 
 
 def _run(n_steps, t_end=2.0):

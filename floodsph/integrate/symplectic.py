@@ -12,14 +12,22 @@ from .timestep import TimeStepStats, time_step_limits
 
 
 @njit(parallel=True, fastmath=True, cache=True)
-def predictor(pos, vel, rho, acc, drho, kind, n, dt, rho0, pos_h, vel_h, rho_h, wall_continuity):
+def predictor(pos, vel, rho, acc, drho, kind, n, dt, rho0, pos_h, vel_h, rho_h, wall_continuity) -> float:
     """Half step, eq. (13): r½ = r + ½Δt v, v½ = v + ½Δt a, ρ½ = ρ + ½Δt ρ̇.
 
     Walls stay fixed; with ``wall_continuity`` (DBC) their ρ evolves, floored at ρ0, else (mDBC) it
     keeps the value set at the step start. Buffer particles move with their assigned velocity.
+    Returns the largest displacement |r½ − r| [m] (whether the pairs of the step start still hold,
+    physics.forces.RateEvaluator.can_reuse).
     """
+    moved2 = 0.0
     for a in prange(n):
         predict_particle(a, pos, vel, rho, acc, drho, kind, dt, rho0, pos_h, vel_h, rho_h, wall_continuity)
+        s = 0.0
+        for k in range(pos.shape[1]):
+            s += (pos_h[a, k] - pos[a, k]) ** 2
+        moved2 = max(moved2, s)
+    return np.sqrt(moved2)
 
 
 @njit(inline="always", cache=True)
@@ -141,18 +149,19 @@ class SymplecticIntegrator:
         w = self._ensure_work(particles)
         n = particles.n
         timer = self.timer
-        # rates at time n (eqs. 6–12) and the variable step (eq. 16)
-        self.rates.evaluate(particles.pos, particles.vel, particles.rho, particles, cell_list, w)
+        # rates at time n (eqs. 6–12) and the variable step (eq. 16); the pair loop records its candidates
+        self.rates.evaluate(particles.pos, particles.vel, particles.rho, particles, cell_list, w, neighbours="record")
         with timer.phase("time_step"):
             acc_max, visc_max = self.rates.limits(w, particles)
             limits = time_step_limits(c.h, c.c0, acc_max, visc_max, c.cfl, viscous_nu_max(c, w))
             dt = self.dt_stats.record(limits, dt_cap)  # eq. (16): min(limits…, dt_cap)
         # predictor, eq. (13)
         with timer.phase("update"):
-            predictor(particles.pos, particles.vel, particles.rho, w.acc, w.drho, particles.kind, n, dt,
-                      c.rho0, w.pos_h, w.vel_h, w.rho_h, self.wall_continuity)
-        # rates at n+½ on the same cell list
-        self.rates.evaluate(w.pos_h, w.vel_h, w.rho_h, particles, cell_list, w)
+            moved = predictor(particles.pos, particles.vel, particles.rho, w.acc, w.drho, particles.kind, n, dt,
+                              c.rho0, w.pos_h, w.vel_h, w.rho_h, self.wall_continuity)
+        # rates at n+½ on the same cell list, from the recorded candidates where none can be missing
+        reuse = self.rates.can_reuse(cell_list, n, moved)
+        self.rates.evaluate(w.pos_h, w.vel_h, w.rho_h, particles, cell_list, w, neighbours="reuse" if reuse else "walk")
         # corrector, eqs. (14)–(15)
         with timer.phase("update"):
             corrector(particles.pos, particles.vel, particles.rho, w.acc, w.drho, w.rho_h, particles.kind,

@@ -197,6 +197,7 @@ class CellList:
         self._cell = np.zeros(capacity, dtype=np.int64)
         self._order = np.zeros(capacity, dtype=np.int64)
         self.cell_of = np.zeros(capacity, dtype=np.int64)  #: cell of each particle, in sorted order
+        self.sorts = 0  #: how many times :meth:`sort` ran: what was derived from one sort is valid while it holds
 
     def as_tuple(self) -> CellArrays:
         """The cell list for the Numba kernels: ``CellArrays(cell_start, *grid.as_tuple())``."""
@@ -230,3 +231,4 @@ class CellList:
         # slots past the live count are dead
         particles.kind[n_live:n] = KIND_DEAD
         particles.n = int(n_live)
+        self.sorts += 1

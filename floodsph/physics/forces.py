@@ -10,11 +10,21 @@ from .constants import PhysicsConstants
 from .kernels import kernel_tuple
 from .pair_terms import PairConstants
 from .rhs import RateOutput, RateState, particle_rates, particle_state, time_step_limits
-from .rhs_symmetric import chunk_windows, particle_rates_symmetric
+from .rhs_symmetric import (
+    NEIGHBOURS_RECORD,
+    NEIGHBOURS_REUSE,
+    NEIGHBOURS_WALK,
+    NeighbourList,
+    chunk_windows,
+    neighbour_width,
+    particle_rates_symmetric,
+)
 from .terms import DENSITY_DIFFUSION_MODE
 from .viscosity import VISC_ARTIFICIAL, VISC_LAMINAR_SPS, VISCOSITY_MODE, sps_stress
 
 PAIR_LOOPS = ("symmetric", "gather")
+#: the ``neighbours`` argument of :meth:`RateEvaluator.evaluate` (rhs_symmetric.NEIGHBOURS_*)
+NEIGHBOUR_MODES = {"walk": NEIGHBOURS_WALK, "record": NEIGHBOURS_RECORD, "reuse": NEIGHBOURS_REUSE}
 
 #: chunks of the symmetric pair loop per thread, claimed by the threads one at a time: a thread that
 #: lost its core to another process then holds up one chunk, not its static share of the step
@@ -56,9 +66,13 @@ class RateEvaluator:
     ``chunks``: the symmetric loop's chunk count (default: 1 on one thread, else CHUNKS_PER_THREAD
     per thread, fewer while the windows exceed WINDOW_ROWS_MAX rows per particle); any count gives
     the same rates up to the order of the sums.
+    ``reuse_neighbours``: whether :meth:`evaluate` records the symmetric loop's candidates when asked
+    ("record") and walks that record when asked ("reuse"); False walks the cells every time (the
+    straightforward path; the rates are the same bit for bit).
     """
 
-    def __init__(self, constants: PhysicsConstants, pair_loop: str = "symmetric", chunks: int | None = None):
+    def __init__(self, constants: PhysicsConstants, pair_loop: str = "symmetric", chunks: int | None = None,
+                 reuse_neighbours: bool = True):
         if pair_loop not in PAIR_LOOPS:
             raise ValueError(f"pair_loop must be one of {PAIR_LOOPS}, got {pair_loop!r}")
         self.pair_loop = pair_loop
@@ -75,13 +89,40 @@ class RateEvaluator:
         self.pair_constants = pair_constants(c)
         self.gravity = tuple(float(g) for g in c.gravity)
         self.timer = NULL_TIMER  #: a floodsph.profiling.PhaseTimer for ``run --profile``
+        self.reuse_neighbours = bool(reuse_neighbours) and pair_loop == "symmetric"
+        self._near = np.zeros((0, 0), dtype=np.int32)  # the NeighbourList record and its counts
+        self._near_count = np.zeros(0, dtype=np.int32)
+        self._recorded = None  # (n, cell list, its sort count, reach [m]) of the evaluation that recorded, or None
+        #: evaluations that walked a record instead of the cells (run summaries, tests)
+        self.reused_evaluations = 0
 
     def work_arrays(self) -> list[np.ndarray]:
-        """The particle-sized work arrays this evaluator holds (the symmetric loop's chunk windows)."""
-        return [self._partial]
+        """The particle-sized work arrays this evaluator holds (the symmetric loop's chunk windows and
+        the neighbour record)."""
+        return [self._partial, self._near, self._near_count]
 
-    def evaluate(self, pos, vel, rho, particles, cell_list, work) -> None:
-        """Fill ``work.acc``, ``work.drho``, ``work.visc_max`` (and EOS arrays) at state (pos, vel, rho)."""
+    def neighbour_record_width(self, cell_list) -> int:
+        """Width of the neighbour record: :func:`~floodsph.physics.rhs_symmetric.neighbour_width` of the
+        reach (the cell size, 2h with the cell list's margin) over Δl."""
+        return neighbour_width(self.constants.dim, cell_list.grid.cell_size / self.constants.dx)
+
+    def can_reuse(self, cell_list, n: int, max_displacement: float) -> bool:
+        """Whether the record of the last "record" evaluation holds every pair that can be inside the
+        support after each particle moved at most ``max_displacement`` [m] since (the predictor's half
+        step): it was recorded on this sort for these ``n`` particles, out to the cell size, and two
+        particles closed in by at most twice that distance."""
+        rec = self._recorded
+        if rec is None or rec[:3] != (n, cell_list, cell_list.sorts):
+            return False
+        return 2.0 * max_displacement < rec[3] - 2.0 * self.constants.h
+
+    def evaluate(self, pos, vel, rho, particles, cell_list, work, neighbours: str = "walk") -> None:
+        """Fill ``work.acc``, ``work.drho``, ``work.visc_max`` (and EOS arrays) at state (pos, vel, rho).
+
+        ``neighbours`` (symmetric loop, with ``reuse_neighbours``): "record" also records each particle's
+        candidates for the next evaluation on the same sort; "reuse" walks that record — only where
+        :meth:`can_reuse` said so: the caller answers for the displacements; "walk" neither.
+        """
         c = self.constants
         n = particles.n
         timer = self.timer
@@ -107,7 +148,27 @@ class RateEvaluator:
                 size = particles.capacity if rows <= particles.capacity else rows + rows // 4
                 self._partial = np.zeros((size, c.dim + 3))
             particle_rates_symmetric(state, n, cell_list.cell_of, cells, self.pair_constants, self.gravity, out,
-                                     self.chunk_table, self._partial, self._counter, threads)
+                                     self.chunk_table, self._partial, self._counter, threads,
+                                     self._neighbour_list(neighbours, particles, cell_list))
+
+    def _neighbour_list(self, neighbours: str, particles, cell_list) -> NeighbourList:
+        """The NeighbourList argument of this evaluation (the record grown to the capacity when recording)."""
+        mode = NEIGHBOUR_MODES[neighbours]
+        if not self.reuse_neighbours:
+            mode = NEIGHBOURS_WALK
+        reach = cell_list.grid.cell_size  # ≥ 2h: every pair a cell walk can find inside the support
+        if mode == NEIGHBOURS_REUSE:
+            if self._recorded is None or self._recorded[:3] != (particles.n, cell_list, cell_list.sorts):
+                raise RuntimeError("a neighbour record is reused that this sort did not record")
+            self.reused_evaluations += 1
+        elif mode == NEIGHBOURS_RECORD:
+            if self._near_count.size < particles.capacity:
+                self._near = np.zeros((particles.capacity, self.neighbour_record_width(cell_list)), dtype=np.int32)
+                self._near_count = np.zeros(particles.capacity, dtype=np.int32)
+            self._recorded = (particles.n, cell_list, cell_list.sorts, reach)
+        else:
+            self._recorded = None
+        return NeighbourList(self._near, self._near_count, mode, reach * reach)
 
     def fill_chunk_table(self, n, threads, cell_list) -> int:
         """Fill :attr:`chunk_table` for ``n`` sorted particles on ``threads`` threads; its total rows."""

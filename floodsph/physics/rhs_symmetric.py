@@ -9,10 +9,24 @@ write conflicts): the particles it owns and the forward neighbours they reach (:
 A second pass sums, for each particle, the windows that hold it. Pair decisions use the cell each
 particle was binned in at the sort, so no pair is missed or counted twice. The pair physics is
 composed from pair_terms.py, exactly as in the gather loop.
+
+The two rate evaluations of a step share one sort, so they visit the same candidates. The first
+walks the cell stencil and records, per particle, the forward candidates closer than the cell size
+(2h·CELL_MARGIN) in visiting order (:class:`NeighbourList`); the second, at the half-step positions,
+walks that record instead of the stencil whenever no pair can have come from beyond the cell size
+into the support (the caller checks the predictor's displacements, :meth:`RateEvaluator.can_reuse
+<floodsph.physics.forces.RateEvaluator.can_reuse>`). It then sums the same pairs in the same order,
+so its rates are those of a cell walk, bit for bit, and faster (docs/performance.md). The record keeps
+the pairs that have a term (not wall–wall); a particle with more than a record's width is walked from
+the cells (:func:`_walk_particle`, the same sums).
 """
 
 from __future__ import annotations
 
+import math
+from typing import NamedTuple
+
+import numpy as np
 from numba import njit, prange
 
 from ..nnps.cell_list import neighbour_span, row_particles
@@ -39,6 +53,34 @@ from .rhs import pair_separation, pair_velocity
 from .terms import DDT_NONE
 from .viscosity import VISC_ARTIFICIAL, VISC_LAMINAR_SPS, pair_sps_stress
 
+NEIGHBOURS_WALK = 0  #: walk the cell stencil
+NEIGHBOURS_RECORD = 1  #: walk the cell stencil and record each particle's forward candidates within reach
+NEIGHBOURS_REUSE = 2  #: walk the record of the last NEIGHBOURS_RECORD evaluation (the same sort)
+
+
+class NeighbourList(NamedTuple):
+    """The forward candidates of each sorted particle, recorded by one evaluation for the next, and the
+    mode of the evaluation that takes it (a reuse needs every count within the width)."""
+
+    near: np.ndarray  #: (capacity, width) int32: near[a, :count[a]] are the b > a recorded for particle a
+    count: np.ndarray  #: (capacity,) int32: how many candidates a has within reach (> width: not all recorded)
+    mode: int  #: NEIGHBOURS_WALK | NEIGHBOURS_RECORD | NEIGHBOURS_REUSE
+    reach2: float  #: squared reach [m²]: candidates closer than √reach2 (≥ 2h) are visited and recorded
+
+
+def neighbour_width(dim: int, reach_over_dx: float) -> int:
+    """Width of a :class:`NeighbourList` record: 1.25 times the forward candidates of a particle in a
+    uniform lattice of spacing Δl within the reach (half of π r² or 4/3 π r³ over Δl^dim), plus 4; a
+    particle with more, in a compressed or disordered patch, is walked from the cells."""
+    ball = math.pi * reach_over_dx ** 2 if dim == 2 else 4.0 / 3.0 * math.pi * reach_over_dx ** 3
+    return int(math.ceil(1.25 * 0.5 * ball)) + 4
+
+
+@njit(inline="always", cache=True)
+def _pair_counts(ka, kb) -> bool:
+    """Whether a pair of these kinds has any term (the first test of :func:`_pair`): a record keeps only those."""
+    return (gets_density_rate(ka) or gets_density_rate(kb)) and pair_interacts(ka, kb)
+
 
 @njit(inline="always", cache=True)
 def _pair(a, b, pos, vel, rho, mass, kind, prr, sound, tau, vol, consts, dim, part, ra, rb):
@@ -47,7 +89,7 @@ def _pair(a, b, pos, vel, rho, mass, kind, prr, sound, tau, vol, consts, dim, pa
     PairConstants."""
     ka = kind[a]
     kb = kind[b]
-    if not (gets_density_rate(ka) or gets_density_rate(kb)) or not pair_interacts(ka, kb):
+    if not _pair_counts(ka, kb):
         return
     d0, d1, d2, r2, vr = pair_separation(pos, vel, a, b, dim)
     if not in_support(r2, consts.support2):
@@ -146,7 +188,8 @@ def chunk_windows(n, n_chunks, cell_of, cell_start, nx, n1, n2, window):
 
 
 @njit(cache=True)
-def particle_rates_symmetric(state, n, cell_of, cells, consts, gravity, out, window, partial, counter, workers):
+def particle_rates_symmetric(state, n, cell_of, cells, consts, gravity, out, window, partial, counter, workers,
+                             neighbours):
     """Same outputs as :func:`floodsph.physics.rhs.particle_rates`, each pair computed once.
 
     ``state`` a RateState, ``cells`` the CellArrays of the sort, ``consts`` PairConstants, ``gravity``
@@ -155,24 +198,37 @@ def particle_rates_symmetric(state, n, cell_of, cells, consts, gravity, out, win
     total rows × (dim + 3), holding each chunk's [acc…, dρ/dt, δ-SPH sum, visc max]; ``counter`` an
     int64 array of 2 from which the threads claim the chunks of the two passes (floodsph.threads);
     ``workers`` how many threads take part (numba.get_num_threads(), passed in: read inside a cached
-    kernel it would stop the cache).
+    kernel it would stop the cache); ``neighbours`` a :class:`NeighbourList` and its mode for this
+    evaluation (walk the cells, walk them and record each particle's pairs, or walk the record).
     """
     pos, vel, rho, mass, kind, prr, sound, tau, vol = state
     cell_start, _, _, nx, n1, n2 = cells
     acc, drho, visc_max = out
+    near, near_count, mode, reach2 = neighbours
+    if mode == NEIGHBOURS_REUSE:
+        _particle_rates_recorded(pos, vel, rho, mass, kind, prr, sound, tau, vol, n, cell_of, cell_start, nx, n1, n2,
+                                 consts, gravity, acc, drho, visc_max, window, partial, counter, workers, near,
+                                 near_count, reach2)
+        return
     _particle_rates_symmetric(pos, vel, rho, mass, kind, prr, sound, tau, vol, n, cell_of, cell_start, nx, n1, n2,
-                              consts, gravity, acc, drho, visc_max, window, partial, counter, workers)
+                              consts, gravity, acc, drho, visc_max, window, partial, counter, workers, near,
+                              near_count, mode == NEIGHBOURS_RECORD, reach2)
 
 
 @njit(inline="always", cache=True)
 def _chunk_pairs(t, pos, vel, rho, mass, kind, prr, sound, tau, vol, cell_of, cell_start, nx, n1, n2, consts, dim,
-                 window, part):
-    """Visit every pair (a, b > a) of the particles a of chunk ``t``, into the chunk's window of ``part``."""
+                 window, part, near, near_count, record, reach2):
+    """Visit every pair (a, b > a) of the particles a of chunk ``t`` from the cell stencil, into the
+    chunk's window of ``part``; with ``record`` the candidates closer than √``reach2`` are also written
+    to ``near[a]`` as they are visited (so a reuse sums the pairs in the order of this walk) and their
+    count to ``near_count[a]``."""
     base = window[t, 2] - window[t, 0]  # buffer row of particle a: base + a
+    width = near.shape[1]
     for r in range(window[t, 2], window[t + 1, 2]):
         for k in range(dim + 3):
             part[r, k] = 0.0
     for a in range(window[t, 0], window[t + 1, 0]):
+        ra = base + a
         c = cell_of[a]
         i0 = c % nx
         i1 = (c // nx) % n1
@@ -180,17 +236,79 @@ def _chunk_pairs(t, pos, vel, rho, mass, kind, prr, sound, tau, vol, cell_of, ce
         lo0, hi0 = neighbour_span(i0, nx)
         lo1, hi1 = neighbour_span(i1, n1)
         hi2 = neighbour_span(i2, n2)[1]
-        ra = base + a
-        # the rest of a's own row of cells
+        m = 0
+        # the rest of a's own row of cells (from a + 1), then the forward rows: (i1 + 1, i2), and in
+        # 3D every (j1, i2 + 1); a candidate beyond √reach2 (≥ 2h) is outside the support, skipped
+        first = a + 1
         last = row_particles(cell_start, i1, i2, nx, n1, lo0, hi0)[1]
-        for b in range(a + 1, last):
-            _pair(a, b, pos, vel, rho, mass, kind, prr, sound, tau, vol, consts, dim, part, ra, base + b)
-        # forward rows: (i1 + 1, i2), and in 3D every (j1, i2 + 1)
         for j2 in range(i2, hi2):
-            for j1 in range(i1 + 1 if j2 == i2 else lo1, hi1):
-                first, last = row_particles(cell_start, j1, j2, nx, n1, lo0, hi0)
+            for j1 in range(i1 if j2 == i2 else lo1, hi1):
+                if j1 != i1 or j2 != i2:
+                    first, last = row_particles(cell_start, j1, j2, nx, n1, lo0, hi0)
                 for b in range(first, last):
+                    d0 = pos[a, 0] - pos[b, 0]
+                    d1 = pos[a, 1] - pos[b, 1]
+                    d2 = pos[a, 2] - pos[b, 2] if dim == 3 else 0.0
+                    if d0 * d0 + d1 * d1 + d2 * d2 < reach2:
+                        if record and _pair_counts(kind[a], kind[b]):
+                            if m < width:
+                                near[a, m] = b
+                            m += 1
+                        _pair(a, b, pos, vel, rho, mass, kind, prr, sound, tau, vol, consts, dim, part, ra, base + b)
+        if record:
+            near_count[a] = m
+
+
+@njit(fastmath=True, error_model="numpy", cache=True)
+def _walk_particle(a, base, pos, vel, rho, mass, kind, prr, sound, tau, vol, cell_of, cell_start, nx, n1, n2, consts,
+                   dim, part, reach2):
+    """The pairs of particle ``a`` from the cell stencil (:func:`_chunk_pairs` for one particle, no record):
+    the recorded walk's path for a particle whose record overflowed. Not inlined, so that the recorded
+    walk's loop keeps one pair site (two cost it most of its gain, measured); compiled with the parallel
+    kernels' NumPy error model (no exception from a division by zero in a NaN state, and the same sums)."""
+    ra = base + a
+    c = cell_of[a]
+    i0 = c % nx
+    i1 = (c // nx) % n1
+    i2 = c // (nx * n1)
+    lo0, hi0 = neighbour_span(i0, nx)
+    lo1, hi1 = neighbour_span(i1, n1)
+    hi2 = neighbour_span(i2, n2)[1]
+    first = a + 1
+    last = row_particles(cell_start, i1, i2, nx, n1, lo0, hi0)[1]
+    for j2 in range(i2, hi2):
+        for j1 in range(i1 if j2 == i2 else lo1, hi1):
+            if j1 != i1 or j2 != i2:
+                first, last = row_particles(cell_start, j1, j2, nx, n1, lo0, hi0)
+            for b in range(first, last):
+                d0 = pos[a, 0] - pos[b, 0]
+                d1 = pos[a, 1] - pos[b, 1]
+                d2 = pos[a, 2] - pos[b, 2] if dim == 3 else 0.0
+                if d0 * d0 + d1 * d1 + d2 * d2 < reach2:
                     _pair(a, b, pos, vel, rho, mass, kind, prr, sound, tau, vol, consts, dim, part, ra, base + b)
+
+
+@njit(inline="always", cache=True)
+def _chunk_pairs_recorded(t, pos, vel, rho, mass, kind, prr, sound, tau, vol, cell_of, cell_start, nx, n1, n2, consts,
+                          dim, window, part, near, near_count, reach2):
+    """:func:`_chunk_pairs` from the record of a recording walk on the same sort, ``near[a, :near_count[a]]``:
+    the same pairs in the same order; a particle with more candidates than the record's width is walked
+    from the cells."""
+    base = window[t, 2] - window[t, 0]
+    width = near.shape[1]
+    for r in range(window[t, 2], window[t + 1, 2]):
+        for k in range(dim + 3):
+            part[r, k] = 0.0
+    for a in range(window[t, 0], window[t + 1, 0]):
+        count = near_count[a]
+        if count > width:
+            _walk_particle(a, base, pos, vel, rho, mass, kind, prr, sound, tau, vol, cell_of, cell_start, nx, n1, n2,
+                           consts, dim, part, reach2)
+            continue
+        ra = base + a
+        for k in range(count):
+            b = near[a, k]
+            _pair(a, b, pos, vel, rho, mass, kind, prr, sound, tau, vol, consts, dim, part, ra, base + b)
 
 
 @njit(inline="always", cache=True)
@@ -233,7 +351,8 @@ def _chunk_sum(t, kind, ddt_coef, gravity, dim, window, part, acc, drho, visc_ma
 # arrays one by one, not in tuples: see the note above rhs._particle_rates (Numba parfors and tuples)
 @njit(parallel=True, fastmath=True, cache=True)
 def _particle_rates_symmetric(pos, vel, rho, mass, kind, prr, sound, tau, vol, n, cell_of, cell_start, nx, n1, n2,
-                              consts, gravity, acc, drho, visc_max, window, part, counter, workers):
+                              consts, gravity, acc, drho, visc_max, window, part, counter, workers, near, near_count,
+                              record, reach2):
     dim = len(gravity)
     n_chunks = window.shape[0] - 1
     workers = min(workers, n_chunks)
@@ -244,7 +363,31 @@ def _particle_rates_symmetric(pos, vel, rho, mass, kind, prr, sound, tau, vol, n
         t = claim(counter, 0)
         while t < n_chunks:
             _chunk_pairs(t, pos, vel, rho, mass, kind, prr, sound, tau, vol, cell_of, cell_start, nx, n1, n2, consts,
-                         dim, window, part)
+                         dim, window, part, near, near_count, record, reach2)
+            t = claim(counter, 0)
+    for _ in prange(workers):
+        t = claim(counter, 1)
+        while t < n_chunks:
+            _chunk_sum(t, kind, consts.ddt_coef, gravity, dim, window, part, acc, drho, visc_max)
+            t = claim(counter, 1)
+
+
+# a kernel of its own, not a branch of the one above: with both walks in one body the record's walk
+# lost two thirds of its gain (measured on the bench state, one thread)
+@njit(parallel=True, fastmath=True, cache=True)
+def _particle_rates_recorded(pos, vel, rho, mass, kind, prr, sound, tau, vol, n, cell_of, cell_start, nx, n1, n2,
+                             consts, gravity, acc, drho, visc_max, window, part, counter, workers, near, near_count,
+                             reach2):
+    dim = len(gravity)
+    n_chunks = window.shape[0] - 1
+    workers = min(workers, n_chunks)
+    counter[0] = 0
+    counter[1] = 0
+    for _ in prange(workers):
+        t = claim(counter, 0)
+        while t < n_chunks:
+            _chunk_pairs_recorded(t, pos, vel, rho, mass, kind, prr, sound, tau, vol, cell_of, cell_start, nx, n1, n2,
+                                  consts, dim, window, part, near, near_count, reach2)
             t = claim(counter, 0)
     for _ in prange(workers):
         t = claim(counter, 1)
