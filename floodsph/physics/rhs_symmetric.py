@@ -205,67 +205,20 @@ def particle_rates_symmetric(state, n, cell_of, cells, consts, gravity, out, win
     cell_start, _, _, nx, n1, n2 = cells
     acc, drho, visc_max = out
     near, near_count, mode, reach2 = neighbours
-    if mode == NEIGHBOURS_REUSE:
-        _particle_rates_recorded(pos, vel, rho, mass, kind, prr, sound, tau, vol, n, cell_of, cell_start, nx, n1, n2,
-                                 consts, gravity, acc, drho, visc_max, window, partial, counter, workers, near,
-                                 near_count, reach2)
-        return
     _particle_rates_symmetric(pos, vel, rho, mass, kind, prr, sound, tau, vol, n, cell_of, cell_start, nx, n1, n2,
                               consts, gravity, acc, drho, visc_max, window, partial, counter, workers, near,
-                              near_count, mode == NEIGHBOURS_RECORD, reach2)
+                              near_count, mode, reach2)
 
 
 @njit(inline="always", cache=True)
-def _chunk_pairs(t, pos, vel, rho, mass, kind, prr, sound, tau, vol, cell_of, cell_start, nx, n1, n2, consts, dim,
-                 window, part, near, near_count, record, reach2):
-    """Visit every pair (a, b > a) of the particles a of chunk ``t`` from the cell stencil, into the
-    chunk's window of ``part``; with ``record`` the candidates closer than √``reach2`` are also written
-    to ``near[a]`` as they are visited (so a reuse sums the pairs in the order of this walk) and their
-    count to ``near_count[a]``."""
-    base = window[t, 2] - window[t, 0]  # buffer row of particle a: base + a
+def _walk_cells(a, base, pos, vel, rho, mass, kind, prr, sound, tau, vol, cell_of, cell_start, nx, n1, n2, consts, dim,
+                part, near, near_count, record, reach2):
+    """The pairs (a, b > a) of particle ``a`` from the cell stencil, into rows ``base`` + a, ``base`` + b of
+    ``part``: the rest of a's own row of cells (from a + 1), then the forward rows (i1 + 1, i2), and in
+    3D every (j1, i2 + 1); a candidate beyond √``reach2`` (≥ 2h) is outside the support, skipped. With
+    ``record`` the candidates that have a term are also written to ``near[a]`` as they are visited (so a
+    reuse sums the pairs in the order of this walk) and their count to ``near_count[a]``."""
     width = near.shape[1]
-    for r in range(window[t, 2], window[t + 1, 2]):
-        for k in range(dim + 3):
-            part[r, k] = 0.0
-    for a in range(window[t, 0], window[t + 1, 0]):
-        ra = base + a
-        c = cell_of[a]
-        i0 = c % nx
-        i1 = (c // nx) % n1
-        i2 = c // (nx * n1)
-        lo0, hi0 = neighbour_span(i0, nx)
-        lo1, hi1 = neighbour_span(i1, n1)
-        hi2 = neighbour_span(i2, n2)[1]
-        m = 0
-        # the rest of a's own row of cells (from a + 1), then the forward rows: (i1 + 1, i2), and in
-        # 3D every (j1, i2 + 1); a candidate beyond √reach2 (≥ 2h) is outside the support, skipped
-        first = a + 1
-        last = row_particles(cell_start, i1, i2, nx, n1, lo0, hi0)[1]
-        for j2 in range(i2, hi2):
-            for j1 in range(i1 if j2 == i2 else lo1, hi1):
-                if j1 != i1 or j2 != i2:
-                    first, last = row_particles(cell_start, j1, j2, nx, n1, lo0, hi0)
-                for b in range(first, last):
-                    d0 = pos[a, 0] - pos[b, 0]
-                    d1 = pos[a, 1] - pos[b, 1]
-                    d2 = pos[a, 2] - pos[b, 2] if dim == 3 else 0.0
-                    if d0 * d0 + d1 * d1 + d2 * d2 < reach2:
-                        if record and _pair_counts(kind[a], kind[b]):
-                            if m < width:
-                                near[a, m] = b
-                            m += 1
-                        _pair(a, b, pos, vel, rho, mass, kind, prr, sound, tau, vol, consts, dim, part, ra, base + b)
-        if record:
-            near_count[a] = m
-
-
-@njit(fastmath=True, error_model="numpy", cache=True)
-def _walk_particle(a, base, pos, vel, rho, mass, kind, prr, sound, tau, vol, cell_of, cell_start, nx, n1, n2, consts,
-                   dim, part, reach2):
-    """The pairs of particle ``a`` from the cell stencil (:func:`_chunk_pairs` for one particle, no record):
-    the recorded walk's path for a particle whose record overflowed. Not inlined, so that the recorded
-    walk's loop keeps one pair site (two cost it most of its gain, measured); compiled with the parallel
-    kernels' NumPy error model (no exception from a division by zero in a NaN state, and the same sums)."""
     ra = base + a
     c = cell_of[a]
     i0 = c % nx
@@ -274,6 +227,7 @@ def _walk_particle(a, base, pos, vel, rho, mass, kind, prr, sound, tau, vol, cel
     lo0, hi0 = neighbour_span(i0, nx)
     lo1, hi1 = neighbour_span(i1, n1)
     hi2 = neighbour_span(i2, n2)[1]
+    m = 0
     first = a + 1
     last = row_particles(cell_start, i1, i2, nx, n1, lo0, hi0)[1]
     for j2 in range(i2, hi2):
@@ -285,7 +239,38 @@ def _walk_particle(a, base, pos, vel, rho, mass, kind, prr, sound, tau, vol, cel
                 d1 = pos[a, 1] - pos[b, 1]
                 d2 = pos[a, 2] - pos[b, 2] if dim == 3 else 0.0
                 if d0 * d0 + d1 * d1 + d2 * d2 < reach2:
+                    if record and _pair_counts(kind[a], kind[b]):
+                        if m < width:
+                            near[a, m] = b
+                        m += 1
                     _pair(a, b, pos, vel, rho, mass, kind, prr, sound, tau, vol, consts, dim, part, ra, base + b)
+    if record:
+        near_count[a] = m
+
+
+@njit(inline="always", cache=True)
+def _chunk_pairs(t, pos, vel, rho, mass, kind, prr, sound, tau, vol, cell_of, cell_start, nx, n1, n2, consts, dim,
+                 window, part, near, near_count, record, reach2):
+    """Visit every pair (a, b > a) of the particles a of chunk ``t`` from the cell stencil, into the
+    chunk's window of ``part`` (:func:`_walk_cells`, recording with ``record``)."""
+    base = window[t, 2] - window[t, 0]  # buffer row of particle a: base + a
+    for r in range(window[t, 2], window[t + 1, 2]):
+        for k in range(dim + 3):
+            part[r, k] = 0.0
+    for a in range(window[t, 0], window[t + 1, 0]):
+        _walk_cells(a, base, pos, vel, rho, mass, kind, prr, sound, tau, vol, cell_of, cell_start, nx, n1, n2, consts,
+                    dim, part, near, near_count, record, reach2)
+
+
+@njit(fastmath=True, error_model="numpy", cache=True)
+def _walk_particle(a, base, pos, vel, rho, mass, kind, prr, sound, tau, vol, cell_of, cell_start, nx, n1, n2, consts,
+                   dim, part, near, near_count, reach2):
+    """:func:`_walk_cells` of particle ``a`` without a record: the recorded walk's path for a particle whose
+    record overflowed. Not inlined, so that the recorded walk's loop keeps one pair site (two cost it
+    most of its gain, measured); compiled with the parallel kernels' NumPy error model (no exception
+    from a division by zero in a NaN state, and the same sums)."""
+    _walk_cells(a, base, pos, vel, rho, mass, kind, prr, sound, tau, vol, cell_of, cell_start, nx, n1, n2, consts, dim,
+                part, near, near_count, False, reach2)
 
 
 @njit(inline="always", cache=True)
@@ -303,7 +288,7 @@ def _chunk_pairs_recorded(t, pos, vel, rho, mass, kind, prr, sound, tau, vol, ce
         count = near_count[a]
         if count > width:
             _walk_particle(a, base, pos, vel, rho, mass, kind, prr, sound, tau, vol, cell_of, cell_start, nx, n1, n2,
-                           consts, dim, part, reach2)
+                           consts, dim, part, near, near_count, reach2)
             continue
         ra = base + a
         for k in range(count):
@@ -348,47 +333,34 @@ def _chunk_sum(t, kind, ddt_coef, gravity, dim, window, part, acc, drho, visc_ma
             visc_max[a] = 0.0
 
 
-# arrays one by one, not in tuples: see the note above rhs._particle_rates (Numba parfors and tuples)
+# arrays one by one, not in tuples: see the note above rhs._particle_rates (Numba parfors and tuples).
+# The two walks are two prange loops, each outlined into a function of its own: with both walks as
+# branches of one loop body the recorded walk lost two thirds of its gain (measured on the bench state)
 @njit(parallel=True, fastmath=True, cache=True)
 def _particle_rates_symmetric(pos, vel, rho, mass, kind, prr, sound, tau, vol, n, cell_of, cell_start, nx, n1, n2,
                               consts, gravity, acc, drho, visc_max, window, part, counter, workers, near, near_count,
-                              record, reach2):
+                              mode, reach2):
     dim = len(gravity)
     n_chunks = window.shape[0] - 1
     workers = min(workers, n_chunks)
     counter[0] = 0
     counter[1] = 0
     # each worker claims chunks until none is left (floodsph.threads): pairs, then sums
-    for _ in prange(workers):
-        t = claim(counter, 0)
-        while t < n_chunks:
-            _chunk_pairs(t, pos, vel, rho, mass, kind, prr, sound, tau, vol, cell_of, cell_start, nx, n1, n2, consts,
-                         dim, window, part, near, near_count, record, reach2)
+    if mode == NEIGHBOURS_REUSE:
+        for _ in prange(workers):
             t = claim(counter, 0)
-    for _ in prange(workers):
-        t = claim(counter, 1)
-        while t < n_chunks:
-            _chunk_sum(t, kind, consts.ddt_coef, gravity, dim, window, part, acc, drho, visc_max)
-            t = claim(counter, 1)
-
-
-# a kernel of its own, not a branch of the one above: with both walks in one body the record's walk
-# lost two thirds of its gain (measured on the bench state, one thread)
-@njit(parallel=True, fastmath=True, cache=True)
-def _particle_rates_recorded(pos, vel, rho, mass, kind, prr, sound, tau, vol, n, cell_of, cell_start, nx, n1, n2,
-                             consts, gravity, acc, drho, visc_max, window, part, counter, workers, near, near_count,
-                             reach2):
-    dim = len(gravity)
-    n_chunks = window.shape[0] - 1
-    workers = min(workers, n_chunks)
-    counter[0] = 0
-    counter[1] = 0
-    for _ in prange(workers):
-        t = claim(counter, 0)
-        while t < n_chunks:
-            _chunk_pairs_recorded(t, pos, vel, rho, mass, kind, prr, sound, tau, vol, cell_of, cell_start, nx, n1, n2,
-                                  consts, dim, window, part, near, near_count, reach2)
+            while t < n_chunks:
+                _chunk_pairs_recorded(t, pos, vel, rho, mass, kind, prr, sound, tau, vol, cell_of, cell_start, nx, n1,
+                                      n2, consts, dim, window, part, near, near_count, reach2)
+                t = claim(counter, 0)
+    else:
+        record = mode == NEIGHBOURS_RECORD
+        for _ in prange(workers):
             t = claim(counter, 0)
+            while t < n_chunks:
+                _chunk_pairs(t, pos, vel, rho, mass, kind, prr, sound, tau, vol, cell_of, cell_start, nx, n1, n2,
+                             consts, dim, window, part, near, near_count, record, reach2)
+                t = claim(counter, 0)
     for _ in prange(workers):
         t = claim(counter, 1)
         while t < n_chunks:
