@@ -1,12 +1,14 @@
 """What the reuse of the first evaluation's neighbours saves: two runs of one case, alternated.
 
-    python benchmarks/neighbour_reuse.py [--case dambreak-dry] [--particles 20000] [--dx DX] [--steps 400] [--block 20]
+    python benchmarks/neighbour_reuse.py [--case dambreak-dry] [--particles 20000] [--dim 2] [--dx DX] [--steps 400]
+                                         [--block 20]
 
 Two simulations of the same case step side by side, ``--block`` steps at a time in turn: one whose
 second rate evaluation of each step walks the candidates its first recorded (the default,
 physics/rhs_symmetric.py), one that walks the cell stencil in both (``reuse_neighbours=False``). Each
 block is timed; the medians of the two are compared, so both see the same load on a shared machine.
-``--case dambreak-dry`` with ``--particles`` is the bench case (floodsph bench); any other case runs at
+``--case dambreak-dry`` with ``--particles`` (and ``--dim 3``: its 3D form) is the bench case (floodsph
+bench); any other case runs at
 its own resolution or at ``--dx``. At the end the two runs' particles are compared: they must be the
 same bit for bit (the script exits 1 if not).
 """
@@ -28,6 +30,7 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--case", default="dambreak-dry")
     p.add_argument("--particles", type=int, default=20000, help="bench case size (dambreak-dry only)")
+    p.add_argument("--dim", type=int, choices=(2, 3), default=2, help="the bench case in 2D or 3D (dambreak-dry only)")
     p.add_argument("--dx", type=float, help="resolution of another case [m] (default: its own)")
     p.add_argument("--steps", type=int, default=400)
     p.add_argument("--block", type=int, default=20)
@@ -35,7 +38,7 @@ def main(argv=None) -> int:
 
     def case():
         if args.case == "dambreak-dry" and args.dx is None:
-            return scaled_case(args.particles)
+            return scaled_case(args.particles, (), args.dim)
         return build_case(load_case_config(args.case, dx=args.dx))
 
     sims = {"reuse": Simulation(case()), "walk": Simulation(case(), reuse_neighbours=False)}
