@@ -92,8 +92,8 @@ class RateEvaluator:
         self.reuse_neighbours = bool(reuse_neighbours) and pair_loop == "symmetric"
         self._near = np.zeros((0, 0), dtype=np.int32)  # the NeighbourList record and its counts
         self._near_count = np.zeros(0, dtype=np.int32)
-        self._recorded = None  # (n, cell list, its sort count, reach [m]) of the evaluation that recorded, or None
-        #: evaluations that walked a record instead of the cells (run summaries, tests)
+        self._recorded = None  # (n, cell list, its sort count) of the evaluation that recorded, or None
+        #: evaluations that walked a record instead of the cells (the bench, tests)
         self.reused_evaluations = 0
 
     def work_arrays(self) -> list[np.ndarray]:
@@ -111,10 +111,13 @@ class RateEvaluator:
         support after each particle moved at most ``max_displacement`` [m] since (the predictor's half
         step): it was recorded on this sort for these ``n`` particles, out to the cell size, and two
         particles closed in by at most twice that distance."""
-        rec = self._recorded
-        if rec is None or rec[:3] != (n, cell_list, cell_list.sorts):
+        if not self._record_holds(n, cell_list):
             return False
-        return 2.0 * max_displacement < rec[3] - 2.0 * self.constants.h
+        return 2.0 * max_displacement < cell_list.grid.cell_size - 2.0 * self.constants.h
+
+    def _record_holds(self, n: int, cell_list) -> bool:
+        """Whether the record was written on this sort of ``cell_list`` for these ``n`` particles."""
+        return self._recorded == (n, cell_list, cell_list.sorts)
 
     def evaluate(self, pos, vel, rho, particles, cell_list, work, neighbours: str = "walk") -> None:
         """Fill ``work.acc``, ``work.drho``, ``work.visc_max`` (and EOS arrays) at state (pos, vel, rho).
@@ -158,14 +161,14 @@ class RateEvaluator:
             mode = NEIGHBOURS_WALK
         reach = cell_list.grid.cell_size  # ≥ 2h: every pair a cell walk can find inside the support
         if mode == NEIGHBOURS_REUSE:
-            if self._recorded is None or self._recorded[:3] != (particles.n, cell_list, cell_list.sorts):
+            if not self._record_holds(particles.n, cell_list):
                 raise RuntimeError("a neighbour record is reused that this sort did not record")
             self.reused_evaluations += 1
         elif mode == NEIGHBOURS_RECORD:
             if self._near_count.size < particles.capacity:
                 self._near = np.zeros((particles.capacity, self.neighbour_record_width(cell_list)), dtype=np.int32)
                 self._near_count = np.zeros(particles.capacity, dtype=np.int32)
-            self._recorded = (particles.n, cell_list, cell_list.sorts, reach)
+            self._recorded = (particles.n, cell_list, cell_list.sorts)
         else:
             self._recorded = None
         return NeighbourList(self._near, self._near_count, mode, reach * reach)

@@ -60,7 +60,8 @@ NEIGHBOURS_REUSE = 2  #: walk the record of the last NEIGHBOURS_RECORD evaluatio
 
 class NeighbourList(NamedTuple):
     """The forward candidates of each sorted particle, recorded by one evaluation for the next, and the
-    mode of the evaluation that takes it (a reuse needs every count within the width)."""
+    mode of the evaluation that takes it (a particle whose count exceeds the width is walked from the
+    cells)."""
 
     near: np.ndarray  #: (capacity, width) int32: near[a, :count[a]] are the b > a recorded for particle a
     count: np.ndarray  #: (capacity,) int32: how many candidates a has within reach (> width: not all recorded)
@@ -249,14 +250,20 @@ def _walk_cells(a, base, pos, vel, rho, mass, kind, prr, sound, tau, vol, cell_o
 
 
 @njit(inline="always", cache=True)
+def _clear_window(t, window, part, dim):
+    """Zero chunk ``t``'s window of ``part``; returns its row offset ``base`` (particle a's row is base + a)."""
+    for r in range(window[t, 2], window[t + 1, 2]):
+        for k in range(dim + 3):
+            part[r, k] = 0.0
+    return window[t, 2] - window[t, 0]
+
+
+@njit(inline="always", cache=True)
 def _chunk_pairs(t, pos, vel, rho, mass, kind, prr, sound, tau, vol, cell_of, cell_start, nx, n1, n2, consts, dim,
                  window, part, near, near_count, record, reach2):
     """Visit every pair (a, b > a) of the particles a of chunk ``t`` from the cell stencil, into the
     chunk's window of ``part`` (:func:`_walk_cells`, recording with ``record``)."""
-    base = window[t, 2] - window[t, 0]  # buffer row of particle a: base + a
-    for r in range(window[t, 2], window[t + 1, 2]):
-        for k in range(dim + 3):
-            part[r, k] = 0.0
+    base = _clear_window(t, window, part, dim)
     for a in range(window[t, 0], window[t + 1, 0]):
         _walk_cells(a, base, pos, vel, rho, mass, kind, prr, sound, tau, vol, cell_of, cell_start, nx, n1, n2, consts,
                     dim, part, near, near_count, record, reach2)
@@ -279,11 +286,8 @@ def _chunk_pairs_recorded(t, pos, vel, rho, mass, kind, prr, sound, tau, vol, ce
     """:func:`_chunk_pairs` from the record of a recording walk on the same sort, ``near[a, :near_count[a]]``:
     the same pairs in the same order; a particle with more candidates than the record's width is walked
     from the cells."""
-    base = window[t, 2] - window[t, 0]
+    base = _clear_window(t, window, part, dim)
     width = near.shape[1]
-    for r in range(window[t, 2], window[t + 1, 2]):
-        for k in range(dim + 3):
-            part[r, k] = 0.0
     for a in range(window[t, 0], window[t + 1, 0]):
         count = near_count[a]
         if count > width:
