@@ -35,6 +35,7 @@ def test_particle_estimate_is_within_10_percent_of_build_case(name, coarse):
     assert consistency.initial_depth_max(cfg) == pytest.approx(case.depth_max, rel=1e-9)
 
 
+@pytest.mark.long
 def test_bytes_per_particle_is_what_a_run_holds_on_one_thread_and_bounds_it_on_two():
     import numba
 

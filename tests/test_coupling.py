@@ -76,6 +76,7 @@ def _steady_case(t_end=20.0):
     return cfg
 
 
+@pytest.mark.long
 def test_a_street_fed_by_an_orifice_and_drained_by_a_weir_settles_where_the_two_discharges_balance(tmp_path):
     """A fixed sewer head H1 = 0.30 m feeds the street through an orifice (A = 0.05 m²); a drain whose node lies
     far below the crest takes it back over a free weir (w = 0.3 m). The level over both openings converges to
@@ -117,6 +118,7 @@ def test_a_street_fed_by_an_orifice_and_drained_by_a_weir_settles_where_the_two_
         assert (run_dir / name).is_file(), name
 
 
+@pytest.mark.long
 def test_a_falling_sewer_head_drains_the_flooded_manhole_back_without_a_particle_burst(tmp_path):
     """Storage S empties through its outlet: the manhole first floods the street (orifice), then, once the sewer
     head is below the street's level, takes the water back (submerged weir). The buffer keeps its particles
@@ -222,6 +224,7 @@ def test_a_profiled_coupled_run_times_the_coupling_as_a_phase(tmp_path):
     assert summary["coupling"]["time_s"] >= phase["seconds"]  # the coupler's own clock also counts its start
 
 
+@pytest.mark.long
 def test_street_surcharge_short_run_closes_both_books(tmp_path):
     """The built-in case's first 5 s (the surcharge starts at ≈ 2.7 s): what floodsph received and gave
     equals what SWMM booked for M1 within 0.1 %, SWMM's continuity error is below 1 %."""
@@ -370,6 +373,7 @@ def _street_3d(t_end=1.0, dx=0.02):
     }
 
 
+@pytest.mark.long
 def test_a_3d_street_exchanges_through_two_circular_manholes_with_both_books_closed(tmp_path):
     """The coupling in 3D: discharges in m³/s through disk openings (no street width), the level averaged
     over each disk's buffer columns. The sewer feeds the street through H and takes water back through D1;

@@ -64,6 +64,7 @@ def test_device_steps_the_same_particles_as_the_cpu_2d_dbc():
     assert cpu.integrator.dt_stats.report() == gpu.integrator.dt_stats.report()
 
 
+@pytest.mark.long
 def test_device_steps_the_same_particles_as_the_cpu_3d_dbc():
     cpu = stepped("dambreak-dry", 0.04, THREE_D, "cpu", steps=1)
     gpu = stepped("dambreak-dry", 0.04, THREE_D, "cuda", steps=1)
@@ -71,6 +72,7 @@ def test_device_steps_the_same_particles_as_the_cpu_3d_dbc():
     assert_same_particles(cpu, gpu)
 
 
+@pytest.mark.long
 @pytest.mark.parametrize("physics", [
     ('physics.density_diffusion="molteni"', 'physics.viscosity="laminar"', "physics.wall_viscosity=1.0"),
     ('physics.viscosity="laminar_sps"', "physics.wall_viscosity=0.5"),
@@ -82,6 +84,7 @@ def test_device_matches_the_cpu_for_each_viscosity_and_diffusion(physics):
     assert_same_particles(cpu, gpu)
 
 
+@pytest.mark.long
 def test_float32_precision_stays_within_float32_round_off_of_float64():
     ov = ['walls.condition="dbc"']
     f64 = stepped("dambreak-dry", 0.025, ov, "cuda")
@@ -136,6 +139,7 @@ def test_without_a_device_the_run_says_why_and_goes_on_on_the_cpu(monkeypatch):
     assert lines == [sim.backend_note]
 
 
+@pytest.mark.long
 def test_floodsph_run_on_the_cuda_backend_writes_the_run_folder(tmp_path):
     from floodsph.runner import run_case
 
@@ -199,6 +203,7 @@ print(json.dumps(out))
 """
 
 
+@pytest.mark.long
 def test_every_step_kernel_compiles_for_a_gpu():
     """PTX for compute capability 9.0 (H100) of every kernel of the step, 2D and 3D: what the simulator cannot
     check (the shared functions must compile for the CUDA target). Needs NVVM (numba-cuda[cu13])."""
@@ -219,6 +224,7 @@ def test_device_steps_the_same_particles_as_the_cpu_with_mdbc_walls():
     assert_same_particles(cpu, gpu)
 
 
+@pytest.mark.long
 def test_device_steps_the_same_particles_as_the_cpu_through_an_inlet():
     # the study's case 4, coarse: an inlet buffer with imposed velocity, its lining walls, mDBC
     cpu = stepped("dambreak-inflow", 0.04, (), "cpu")

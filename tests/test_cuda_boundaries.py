@@ -349,6 +349,7 @@ def _compile_ptx(module: str, calls: str) -> None:
     assert out.returncode == 0, out.stdout + out.stderr
 
 
+@pytest.mark.long
 def test_boundary_kernels_compile_to_ptx_in_2d_and_3d():
     _compile_ptx("boundaries", "{**{'2d ' + k: v for k, v in mod.ptx_signatures(2).items()}, "
                                "**{'3d ' + k: v for k, v in mod.ptx_signatures(3).items()}}")

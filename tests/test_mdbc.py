@@ -211,6 +211,7 @@ def test_3d_mdbc_wall_density_of_a_linear_field_is_exact_where_the_ghost_node_is
                                atol=1e-12)
 
 
+@pytest.mark.long
 def test_3d_mdbc_holds_a_box_tank_with_no_gap_in_its_interior_and_the_pressure_head_within_4_mm():
     """Still water 0.2 m deep in a 0.4 × 0.2 m box (3D, dx = 0.025 m, wall factor 1, δ-SPH), t = 0.5 s.
     Measured: mDBC keeps the lowest layer 0.50 dx above the bed away from the walls, pressure-head RMSE

@@ -84,6 +84,7 @@ def test_mass_balance_closes_exactly_with_inlet_and_outlet():
     assert z.min() > -0.5 * dx and x.min() > 0.0 and x.max() < 0.6
 
 
+@pytest.mark.long
 def test_channel_flow_reaches_the_imposed_steady_state():
     dx = 0.01
     case = build_case(load_case_config("channel-flow", dx=dx, t_end=2.0, overrides=["time.output_interval=0.02"]))
@@ -125,6 +126,7 @@ def test_channel_flow_reaches_the_imposed_steady_state():
     assert np.polyfit(t[late], m_out[late], 1)[0] == pytest.approx(q, rel=0.02)
 
 
+@pytest.mark.long
 def test_jet_tank_outlets_hold_the_water_level():
     """Over 4.2 s (the study's 2.52 s and as long again) the 1500 Pa outlets hold the level within 2 Δl
     of the level they impose (z_s = p / ρ0 g = 0.153 m) and, after the start-up (t ≥ 0.84 s), drain at
@@ -158,6 +160,7 @@ def test_jet_tank_outlets_hold_the_water_level():
     assert net_out >= 0.85 * jet_in, (net_out, jet_in)
 
 
+@pytest.mark.long
 def test_pressure_outlet_holds_a_fed_tank_at_the_imposed_level():
     """A 0.4 m tank filled to the level z_s = 0.1 m that its 0.1 m bottom outlet imposes (p = ρ0 g z_s),
     fed through a 0.05 m bottom inlet at 0.2 m/s (the tank would rise 5 cm in 2 s without the outlet):

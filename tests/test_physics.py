@@ -91,6 +91,7 @@ def test_dry_dam_break_front_without_wall_drag_runs_ahead_of_the_front_with_it()
     assert np.all(ahead > 0.0), ahead
 
 
+@pytest.mark.long
 def test_stoker_wet_bed_dam_break_profile_within_ten_percent_of_h_l():
     h_l, h_r, x0, dx, t = 0.25, 0.025, 3.0, 0.0125, 1.0
     # shortened channel x ∈ [1, 5]: at t = 1 s no wave has reached either end

@@ -155,6 +155,7 @@ def test_a_problem_with_members_runs_each_into_its_folder_and_scores_them_togeth
     assert seen["dirs"] == ["b"] and any("a" in n and "missing" in n for n in res.notes)
 
 
+@pytest.mark.long
 def test_the_exchange_discharge_from_the_books_is_the_water_gained_above_the_crest_plus_what_left(tmp_path):
     out = tmp_path / "rig"
     run_case("rubinato-manhole", out=out, dx=0.03, progress=False, log=lambda *a: None,

@@ -2,6 +2,7 @@
 
 import math
 
+import numba
 import numpy as np
 import pytest
 
@@ -128,6 +129,31 @@ def test_symmetric_loop_gives_the_same_rates_for_any_chunking(chunks):
     assert np.allclose(got.acc[:n], ref.acc[:n], rtol=1e-12, atol=1e-12 * np.abs(ref.acc[:n]).max())
     assert np.allclose(got.drho[:n], ref.drho[:n], rtol=1e-12, atol=1e-12 * np.abs(ref.drho[:n]).max())
     assert np.array_equal(got.visc_max[:n], ref.visc_max[:n])
+
+
+@pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs Numba built for at least two threads")
+@pytest.mark.parametrize("dim, chunks", [(2, 7), (2, 64), (3, 5)])
+def test_two_threads_claiming_the_chunks_give_the_one_thread_rates_bit_for_bit(dim, chunks):
+    """Chunks claimed by two threads at once (floodsph.threads.claim) are each summed once, into their own
+    windows: the rates equal one thread's over the same chunking bit for bit. The suite's workers run on one
+    thread (conftest.py), so this is where the pair loop runs on two."""
+    dx = 0.01
+    c = PhysicsConstants(dim=dim, dx=dx, h=smoothing_length(dx, dim, 1.0), rho0=1000.0, gamma=7.0, c0=15.0,
+                         alpha=0.1, gravity=(0.0, -9.81) if dim == 2 else (0.0, 0.0, -9.81),
+                         density_diffusion="fourtakas", delta=0.1)
+    block = random_block if dim == 2 else random_block_3d
+    before = numba.get_num_threads()
+    try:
+        rates = []
+        for threads in (1, 2):
+            numba.set_num_threads(threads)
+            rates.append(evaluate_rates(block(seed=3, dx=dx), c, "symmetric", chunks=chunks))
+    finally:
+        numba.set_num_threads(before)
+    one, two = rates
+    assert np.array_equal(one.acc, two.acc)
+    assert np.array_equal(one.drho, two.drho)
+    assert np.array_equal(one.visc_max, two.visc_max)
 
 
 @pytest.mark.parametrize("chunks", [1, 5, 40, 1000])

@@ -90,6 +90,7 @@ def test_cylinder_shell_rings_are_a_particle_spacing_apart_on_every_layer():
     assert len(np.unique(np.round(wall[:, 2], 9))) == round(0.3 / dx)
 
 
+@pytest.mark.long
 def test_a_round_tank_in_3d_holds_hydrostatic_pressure_within_3_percent():
     """Still water 0.2 m deep in a cylinder of radius 0.12 m (shell with bottom, DBC), dx = 0.02 m (10
     layers), the default h = 1.5 dx: after 1.5 s (the start-up oscillation has decayed) the pressure
@@ -227,6 +228,7 @@ def _disk_inlet_case(**zone):
     }
 
 
+@pytest.mark.long
 def test_a_3d_disk_inlet_under_a_plate_opening_delivers_rho_q_t():
     """A disk inlet of radius 0.05 m in a plate's manhole opening, flow rate 0.002 m³/s: over whole layer
     periods it delivers ρ0 Q within 1 %, its buffer keeps its particles and the mass book is exact. The
@@ -303,6 +305,7 @@ def test_3d_extrapolation_reproduces_a_linear_field_at_the_buffer_exactly():
     assert np.all(method[buf] > 0)  # the rest take the Shepard value
 
 
+@pytest.mark.long
 def test_a_closed_3d_manhole_with_extrapolated_density_holds_the_hydrostatic_pressure_under_still_water():
     cfg = _disk_inlet_case(velocity={"mode": "imposed", "value": [0.0, 0.0, 0.0]}, density={"mode": "extrapolated"},
                            kind="manhole")
@@ -410,6 +413,7 @@ def test_an_extruded_polygon_fills_its_prism_on_the_lattice_and_needs_y_in_3d_on
     assert any(q == "fluid[0].y" and "leave y out" in m for q, m in err.value.problems)
 
 
+@pytest.mark.long
 def test_a_3d_pressure_outlet_gets_the_pressure_feedback_by_default_and_drains_towards_its_level(tmp_path):
     """A disk outlet with an extrapolated velocity and a hydrostatic density at 0.06 m under 0.1 m of still water:
     the feedback is on with c_ref = √(g H_max) and drains the tank (measured 1.18 kg in 0.3 s), four times what

@@ -714,6 +714,7 @@ def test_coarse_inflow_wetbed_validation_scores_every_row_at_0_5_s_and_fails_mis
     assert late and all(m["passed"] is False and m["mpe_pct"] is None for m in late)
 
 
+@pytest.mark.long
 def test_coarse_jet_tank_validation_judges_the_spread_by_its_tolerance_and_reports_the_level(tmp_path):
     """CI-sized jet-tank (Δl = 10 mm, to t = 0.84 s): the spread judged against interFoam with its
     max(20 %, 0.03 m) tolerance, the study's value and the water level reported beside."""

@@ -339,7 +339,11 @@ def _chunk_sum(t, kind, ddt_coef, gravity, dim, window, part, acc, drho, visc_ma
 
 # arrays one by one, not in tuples: see the note above rhs._particle_rates (Numba parfors and tuples).
 # The two walks are two prange loops, each outlined into a function of its own: with both walks as
-# branches of one loop body the recorded walk lost two thirds of its gain (measured on the bench state)
+# branches of one loop body the recorded walk lost two thirds of its gain (measured on the bench state).
+# The chunk bodies are inlined into the prange loops, not called: with them as plain @njit functions
+# the step ran at half the speed (measured on the bench). Numba compiles a parfor's body with noalias on
+# its array arguments (numba.parfors.parfor_lowering), a plain function without: the likely cause. The
+# price is compile time: this kernel is most of a cold start's JIT.
 @njit(parallel=True, fastmath=True, cache=True)
 def _particle_rates_symmetric(pos, vel, rho, mass, kind, prr, sound, tau, vol, n, cell_of, cell_start, nx, n1, n2,
                               consts, gravity, acc, drho, visc_max, window, part, counter, workers, near, near_count,
