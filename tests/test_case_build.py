@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 import pytest
 
 from floodsph.case.build import build_case
-from floodsph.case.geometry import box_wall, polygon_fill
+from floodsph.case.geometry import box_wall, line_coordinates, polygon_fill
 from floodsph.config.errors import CaseConfigError
 from floodsph.config.load import load_case_config, validate_config
 from floodsph.particles import KIND_FLUID, KIND_WALL
@@ -199,3 +200,15 @@ def test_an_exact_fill_keeps_every_box_depth_and_mass_at_any_dx(dx):
             # the first and last layer sit half a spacing inside the block: its extent is filled exactly
             assert levels[0] - f.min[axis] == pytest.approx(gaps[0] / 2) and levels[-1] + gaps[0] / 2 == pytest.approx(
                 f.min[axis] + s)
+
+
+def test_a_segment_too_short_to_square_has_its_length_and_finite_coordinates():
+    """A wall opening or zone 1e-300 m long passes the case validation (math.hypot: not zero), so the geometry
+    must measure it the same way: np.linalg.norm squares the components, underflows to 0 and divided by it
+    (found by test_config_properties' mutated cases)."""
+    pos = np.array([[0.0, 0.0], [0.5, 0.2]])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        s, d, length = line_coordinates(pos, [0.0, 0.0], [1e-300, 0.0], [0.0, 1.0])
+    assert length == 1e-300
+    assert np.all(np.isfinite(s)) and np.array_equal(d, [0.0, 0.2])

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from matplotlib.path import Path as MplPath
 
@@ -282,7 +284,7 @@ def inside_box(pos: np.ndarray, lo, hi, tol: float = 0.0) -> np.ndarray:
 def line_coordinates(pos: np.ndarray, start, end, normal) -> tuple[np.ndarray, np.ndarray, float]:
     """(distance along start→end, signed distance along ``normal``, segment length) [m] of points."""
     start, end, normal = (np.asarray(x, float) for x in (start, end, normal))
-    length = float(np.linalg.norm(end - start))
+    length = math.hypot(*(end - start))  # as the case validation measures it (no underflow to 0 for a tiny segment)
     rel = pos - start
     return rel @ ((end - start) / length), rel @ normal, length
 
