@@ -15,8 +15,9 @@ part() {  # part NAME LIMIT_S COMMAND...
   echo "== $name: exit $? in $((SECONDS - t0)) s" | tee -a "$log"
 }
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv >>"$log" 2>&1
-# the device, and the kernels on it against the CPU backend (the simulator tests, on the real device)
-part tests 240 env FLOODSPH_TEST_GPU=1 python -m pytest -q -x tests/test_cuda_backend.py tests/test_cuda_boundaries.py
+# the device, and the kernels on it against the CPU backend (the simulator tests, on the real device), in one
+# process (-n 0: no pytest-xdist workers, each with a CUDA context, and no warm-up of the CPU kernels' cache)
+part tests 240 env FLOODSPH_TEST_GPU=1 python -m pytest -q -x -n 0 tests/test_cuda_backend.py tests/test_cuda_boundaries.py
 # throughput: 2D at 1e5, 1e6, 1e7 particles; 3D at 1e6
 part bench-2d-1e5 120 floodsph bench --backend cuda --particles 100000 --steps 400 --json "$out/bench_2d_1e5.json"
 part bench-2d-1e6 180 floodsph bench --backend cuda --particles 1000000 --steps 100 --json "$out/bench_2d_1e6.json"
