@@ -43,7 +43,7 @@ def _warm_up(commands, folder):
 def pytest_sessionstart(session):
     """Before pytest-xdist starts its workers, compile the step's kernels into Numba's on-disk cache, in
     parallel processes (:data:`WARM_UP`). On a clean clone every worker would otherwise compile the same
-    kernels at the same time (the symmetric pair loop alone takes ~40 s a dimension); with the cache
+    kernels at the same time (the symmetric pair loop alone takes ~40 s in 2D); with the cache
     written, each takes them from it. With the cache warm this costs a few seconds. A warm-up that
     fails only prints why: the tests that need those kernels then fail on their own."""
     import tempfile
