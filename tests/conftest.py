@@ -55,8 +55,10 @@ def pytest_sessionstart(session):
     with tempfile.TemporaryDirectory(prefix="floodsph-warm-up-") as folder:
         with ThreadPoolExecutor(len(WARM_UP)) as pool:
             failures = list(pool.map(_warm_up, WARM_UP, [os.path.join(folder, str(k)) for k in range(len(WARM_UP))]))
+    reporter = session.config.pluginmanager.get_plugin("terminalreporter")
     for failure in filter(None, failures):
-        print(f"\nwarm-up of the Numba cache: {failure}")
+        line = f"warm-up of the Numba cache: {failure}"
+        reporter.write_line(line, yellow=True) if reporter is not None else print(line)
 
 
 def pytest_collection_modifyitems(config, items):
