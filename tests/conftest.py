@@ -58,7 +58,10 @@ def pytest_sessionstart(session):
     reporter = session.config.pluginmanager.get_plugin("terminalreporter")
     for failure in filter(None, failures):
         line = f"warm-up of the Numba cache: {failure}"
-        reporter.write_line(line, yellow=True) if reporter is not None else print(line)
+        if reporter is not None:
+            reporter.write_line(line, yellow=True)
+        else:
+            print(line)
 
 
 def pytest_collection_modifyitems(config, items):
