@@ -171,7 +171,6 @@ def test_an_unstable_run_keeps_a_diagnostic_frame_outside_the_series_and_names_a
     _stop_after_frame(monkeypatch, 1, poison)
     run = tmp_path / "r"
     code, _, err = run_cli(["run", *QUICK, "--t-end", "0.05", "--set", "time.output_interval=0.01", "--out", run])
-    print(err)
     assert code == EXIT_UNSTABLE and "Traceback" not in err
     assert "non-finite" in err and "likely cause:" in err and "time.cfl" in err
     summary = json.loads((run / "summary.json").read_text())
