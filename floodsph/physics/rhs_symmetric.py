@@ -101,7 +101,7 @@ def pair_scratch(workers: int, dim: int, width: int) -> PairScratch:
 
 @njit(inline="always", cache=True)
 def _pair_counts(ka, kb) -> bool:
-    """Whether a pair of these kinds has any term (the first test of :func:`_pair`): a record keeps only those."""
+    """Whether a pair of these kinds has any term (the candidates a walk gathers): a record keeps only those."""
     return (gets_density_rate(ka) | gets_density_rate(kb)) & pair_interacts(ka, kb)
 
 
