@@ -11,7 +11,7 @@ The worktrees are removed at the end.
 
 Example (the pair batches of docs/performance.md)::
 
-    python benchmarks/compare_trees.py f4e5f7d --repeats 3 --threads 1 -- --particles 20000 --steps 300
+    python benchmarks/compare_trees.py f4e5f7d --head 5cb1876 --repeats 3 --threads 1 -- --particles 20000 --steps 300
 """
 
 from __future__ import annotations

@@ -28,7 +28,7 @@ import numpy as np
 from floodsph.bench import _step, scaled_case
 from floodsph.physics.pair_terms import PairConstants
 from floodsph.physics.rhs import RateOutput, RateState, particle_state
-from floodsph.physics.rhs_symmetric import NEIGHBOURS_WALK, NeighbourList, pair_scratch, particle_rates_symmetric
+from floodsph.physics.rhs_symmetric import NEIGHBOURS_WALK, NeighbourList, particle_rates_symmetric
 from floodsph.simulation import Simulation
 
 
@@ -55,7 +55,6 @@ def main(argv=None) -> int:
     counter = np.zeros(2, dtype=np.int64)
     walk = NeighbourList(np.zeros((0, 1), np.int32), np.zeros(0, np.int32), NEIGHBOURS_WALK,
                          sim.cell_list.grid.cell_size ** 2)  # the cell walk, nothing recorded
-    scratch = pair_scratch(threads, c.dim, rates.neighbour_record_width(sim.cell_list))
 
     def variant(dtype):
         cast = (lambda a: a.astype(dtype)) if dtype != np.float64 else (lambda a: a)
@@ -71,13 +70,13 @@ def main(argv=None) -> int:
     runs = {"float64": variant(np.float64), "float32": variant(np.float32)}
     for state, consts, gravity, out, part in runs.values():  # compile, not timed
         particle_rates_symmetric(state, n, sim.cell_list.cell_of, cells, consts, gravity, out, window, part, counter, threads,
-                                 walk, scratch)
+                                 walk)
     elapsed = dict.fromkeys(runs, 0.0)
     for _ in range(args.evaluations):
         for name, (state, consts, gravity, out, part) in runs.items():
             t0 = time.perf_counter()
             particle_rates_symmetric(state, n, sim.cell_list.cell_of, cells, consts, gravity, out, window, part,
-                                     counter, threads, walk, scratch)
+                                     counter, threads, walk)
             elapsed[name] += time.perf_counter() - t0
     (_, _, _, o64, _), (_, _, _, o32, _) = runs["float64"], runs["float32"]
     acc_err = np.abs(o32.acc[:n] - o64.acc[:n]).max() / np.abs(o64.acc[:n]).max()

@@ -15,10 +15,8 @@ from .rhs_symmetric import (
     NEIGHBOURS_REUSE,
     NEIGHBOURS_WALK,
     NeighbourList,
-    PairScratch,
     chunk_windows,
     neighbour_width,
-    pair_scratch,
     particle_rates_symmetric,
 )
 from .terms import DENSITY_DIFFUSION_MODE
@@ -92,7 +90,6 @@ class RateEvaluator:
         self.gravity = tuple(float(g) for g in c.gravity)
         self.timer = NULL_TIMER  #: a floodsph.profiling.PhaseTimer for ``run --profile``
         self.reuse_neighbours = bool(reuse_neighbours) and pair_loop == "symmetric"
-        self._scratch = pair_scratch(0, c.dim, 0)  # the pair batches' rows per worker (:meth:`pair_scratch`)
         self._near = np.zeros((0, 0), dtype=np.int32)  # the NeighbourList record and its counts
         self._near_count = np.zeros(0, dtype=np.int32)
         self._recorded = None  # (n, cell list, its sort count) of the evaluation that recorded, or None
@@ -155,8 +152,7 @@ class RateEvaluator:
                 self._partial = np.zeros((size, c.dim + 3))
             particle_rates_symmetric(state, n, cell_list.cell_of, cells, self.pair_constants, self.gravity, out,
                                      self.chunk_table, self._partial, self._counter, threads,
-                                     self._neighbour_list(neighbours, particles, cell_list),
-                                     self.pair_scratch(threads, cell_list))
+                                     self._neighbour_list(neighbours, particles, cell_list))
 
     def _neighbour_list(self, neighbours: str, particles, cell_list) -> NeighbourList:
         """The NeighbourList argument of this evaluation (the record grown to the capacity when recording)."""
@@ -169,21 +165,13 @@ class RateEvaluator:
                 raise RuntimeError("a neighbour record is reused that this sort did not record")
             self.reused_evaluations += 1
         elif mode == NEIGHBOURS_RECORD:
-            width = self.neighbour_record_width(cell_list)  # the pair batches' width too (pair_scratch)
-            if self._near_count.size < particles.capacity or self._near.shape[1] != width:
-                self._near = np.zeros((particles.capacity, width), dtype=np.int32)
+            if self._near_count.size < particles.capacity:
+                self._near = np.zeros((particles.capacity, self.neighbour_record_width(cell_list)), dtype=np.int32)
                 self._near_count = np.zeros(particles.capacity, dtype=np.int32)
             self._recorded = (particles.n, cell_list, cell_list.sorts)
         else:
             self._recorded = None
         return NeighbourList(self._near, self._near_count, mode, reach * reach)
-
-    def pair_scratch(self, threads: int, cell_list) -> PairScratch:
-        """The symmetric loop's per-worker batch rows (rhs_symmetric.PairScratch), as wide as the record."""
-        width = self.neighbour_record_width(cell_list)
-        if self._scratch.terms.shape != (threads, 2 * self.constants.dim + 6, width):
-            self._scratch = pair_scratch(threads, self.constants.dim, width)
-        return self._scratch
 
     def fill_chunk_table(self, n, threads, cell_list) -> int:
         """Fill :attr:`chunk_table` for ``n`` sorted particles on ``threads`` threads; its total rows."""

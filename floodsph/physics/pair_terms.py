@@ -1,11 +1,8 @@
 """Pair terms: the physics of one neighbour pair (a, b), written once for every pair loop.
 
 Each function is a small, pure, scalar ``inline="always"`` Numba function (no array arguments), so
-the CPU gather loop (rhs.py), the CPU symmetric loop (rhs_symmetric.py) and the numba-cuda kernels
-compose the same formulas. Each has one return and combines booleans with ``&``/``|``, not
-``and``/``or``: inlined into a prange body, a short-circuit's boolean (or a tuple returned from two
-places) is a copied variable that Numba's parfor alias analysis counts as an array alias, and the
-whole parallel loop then loses its ``noalias`` arrays, and with them vectorisation. The loops own the array reads and the accumulation;
+the CPU gather loop (rhs.py), the CPU symmetric loop (rhs_symmetric.py) and, later, numba-cuda
+device functions compose the same formulas. The loops own the array reads and the accumulation;
 they pass the pair geometry (r_ab components, r², v_ab·r_ab) and the per-particle scalars.
 
 Notation: F = ``wendland_f`` with ∇_a W_ab = F r_ab (F < 0); ``inv_r2e`` = 1/(r² + η²);
@@ -27,15 +24,6 @@ from numba import njit
 
 from ..particles import KIND_FLUID, KIND_WALL
 from .terms import DDT_MOLTENI, psi_fourtakas, psi_fourtakas_pair, psi_molteni
-
-#: The fast-math flags of the CPU pair loops (rhs.py, rhs_symmetric.py):
-#: LLVM's fast-math flags but 'contract' and 'reassoc': a fused multiply-add rounds differently from a
-#: multiply and an add, and a reassociated sum differently from the written one; the vectorised batch loop,
-#: its scalar remainder and the non-inlined fallback need not fuse or reassociate alike, and a pair would
-#: then get other last bits depending on its place in a batch (a reuse of the record would not be a walk's
-#: bit for bit; tests/test_neighbour_reuse.py), nor the gather loop's |μ_ab| the symmetric loop's.
-#: Measured on the bench state: no slower than with all flags.
-PAIR_FASTMATH = {"nnan", "ninf", "nsz", "arcp", "afn"}
 
 
 class PairConstants(NamedTuple):
@@ -66,7 +54,7 @@ class PairConstants(NamedTuple):
 @njit(inline="always", cache=True)
 def gets_density_rate(k) -> bool:
     """Fluid and wall particles evolve ρ by continuity (DBC: walls too); buffer particles do not."""
-    return (k == KIND_FLUID) | (k == KIND_WALL)
+    return k == KIND_FLUID or k == KIND_WALL
 
 
 @njit(inline="always", cache=True)
@@ -78,13 +66,13 @@ def gets_acceleration(k) -> bool:
 @njit(inline="always", cache=True)
 def pair_interacts(ka, kb) -> bool:
     """A pair counts unless both are walls (walls take dρ/dt from non-wall neighbours only)."""
-    return (ka != KIND_WALL) | (kb != KIND_WALL)
+    return not (ka == KIND_WALL and kb == KIND_WALL)
 
 
 @njit(inline="always", cache=True)
 def pair_diffuses(ka, kb) -> bool:
     """δ-SPH density diffusion acts between fluid particles only."""
-    return (ka == KIND_FLUID) & (kb == KIND_FLUID)
+    return ka == KIND_FLUID and kb == KIND_FLUID
 
 
 # --- the terms -----------------------------------------------------------------------------------
@@ -92,7 +80,7 @@ def pair_diffuses(ka, kb) -> bool:
 @njit(inline="always", cache=True)
 def in_support(r2: float, support2: float) -> bool:
     """The pair is inside the kernel support r < 2h and not coincident (r² ≥ 10⁻¹⁸ m²)."""
-    return (r2 < support2) & (r2 >= 1e-18)
+    return r2 < support2 and r2 >= 1e-18
 
 
 @njit(inline="always", cache=True)
@@ -132,7 +120,7 @@ def viscosity_factor(ka, kb, wall_visc: float) -> float:
     (DualSPHysics' ViscoBoundFactor; 1 treats walls like fluid — no-slip against walls whose
     particles carry the wall velocity — 0 lets the fluid slide past them without viscous drag,
     free slip), else 1. Symmetric in (a, b)."""
-    return wall_visc if (ka == KIND_WALL) | (kb == KIND_WALL) else 1.0
+    return wall_visc if (ka == KIND_WALL or kb == KIND_WALL) else 1.0
 
 
 @njit(inline="always", cache=True)
@@ -159,11 +147,10 @@ def density_diffusion_psi_pair(mode: int, rho_a: float, rho_b: float, dz_ab: flo
                                inv_gamma: float) -> tuple[float, float]:
     """(ψ_ab, ψ_ba) of :func:`density_diffusion_psi` for both members of a pair at once (the symmetric loop):
     Molteni ψ_ba = −ψ_ab; Fourtakas from one series (terms.psi_fourtakas_pair)."""
-    molteni = psi_molteni(rho_a, rho_b)
-    fourtakas_ab, fourtakas_ba = psi_fourtakas_pair(rho_a, rho_b, dz_ab, rho0, hydro_coef, inv_gamma)
-    psi_ab = molteni if mode == DDT_MOLTENI else fourtakas_ab
-    psi_ba = -molteni if mode == DDT_MOLTENI else fourtakas_ba
-    return psi_ab, psi_ba
+    if mode == DDT_MOLTENI:
+        psi_ab = psi_molteni(rho_a, rho_b)
+        return psi_ab, -psi_ab
+    return psi_fourtakas_pair(rho_a, rho_b, dz_ab, rho0, hydro_coef, inv_gamma)
 
 
 @njit(inline="always", cache=True)

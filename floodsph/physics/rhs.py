@@ -24,7 +24,6 @@ from ..particles import KIND_FLUID
 from .eos import tait_state
 from .kernels import wendland_f
 from .pair_terms import (
-    PAIR_FASTMATH,
     artificial_viscosity,
     continuity_term,
     density_diffusion_psi,
@@ -135,7 +134,7 @@ def particle_rates(state, n, cells, consts, gravity, out):
 # tuple and written in a prange loop, only the first written was kept, depending on statement
 # order; test_rates caught it here as dρ/dt = 0), and a tuple nested in a tuple cannot enter a
 # prange body at all (numba/numba#9098).
-@njit(parallel=True, fastmath=PAIR_FASTMATH, cache=True)
+@njit(parallel=True, fastmath=True, cache=True)
 def _particle_rates(pos, vel, rho, mass, kind, prr, sound, tau, vol, n, cell_start, origin, inv_cell, nx, n1, n2,
                     consts, gravity, acc, drho, visc_max):
     for a in prange(n):
