@@ -48,16 +48,19 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory(prefix="floodsph-trees-") as tmp:
         trees = {}
         added = []
-        for name, rev in (("base", args.base), ("head", args.head)):
-            if rev is None:
-                trees[name] = REPO
-                continue
-            path = Path(tmp) / name
-            subprocess.run(["git", "-C", str(REPO), "worktree", "add", "--detach", str(path), rev], check=True,
-                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-            added.append(path)
-            trees[name] = path
         try:
+            for name, rev in (("base", args.base), ("head", args.head)):
+                if rev is None:
+                    trees[name] = REPO
+                    continue
+                path = Path(tmp) / name
+                made = subprocess.run(["git", "-C", str(REPO), "worktree", "add", "--detach", str(path), rev],
+                                      stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+                if made.returncode != 0:
+                    print(f"compare_trees: cannot check out {rev!r}: {made.stderr.strip()}", file=sys.stderr)
+                    return 2
+                added.append(path)
+                trees[name] = path
             out = Path(tmp) / "bench.json"
             for tree in trees.values():  # compile (or load the cache), not timed
                 _bench(tree, args.threads, [*bench_args, "--steps", "2"], out)
@@ -66,7 +69,7 @@ def main(argv=None) -> int:
                 for name, tree in trees.items():
                     rates[name].append(_bench(tree, args.threads, bench_args, out))
                     print(f"{name}: {rates[name][-1]:.3f} M particle-steps/s", flush=True)
-        finally:
+        finally:  # every worktree this script added, also when a later step failed
             for path in added:
                 subprocess.run(["git", "-C", str(REPO), "worktree", "remove", "--force", str(path)], check=False)
     med = {name: statistics.median(v) for name, v in rates.items()}
