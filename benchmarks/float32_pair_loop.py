@@ -28,7 +28,7 @@ import numpy as np
 from floodsph.bench import _step, scaled_case
 from floodsph.physics.pair_terms import PairConstants
 from floodsph.physics.rhs import RateOutput, RateState, particle_state
-from floodsph.physics.rhs_symmetric import NEIGHBOURS_WALK, NeighbourList, particle_rates_symmetric
+from floodsph.physics.rhs_symmetric import NEIGHBOURS_WALK, NeighbourList, empty_record, particle_rates_symmetric
 from floodsph.simulation import Simulation
 
 
@@ -53,7 +53,7 @@ def main(argv=None) -> int:
     rows = rates.fill_chunk_table(n, threads, sim.cell_list)  # the chunks a run would use
     window = rates.chunk_table
     counter = np.zeros(2, dtype=np.int64)
-    walk = NeighbourList(np.zeros((0, 1), np.int32), np.zeros(0, np.int32), NEIGHBOURS_WALK,
+    walk = NeighbourList(*empty_record(0, 1), 1, NEIGHBOURS_WALK,
                          sim.cell_list.grid.cell_size ** 2)  # the cell walk, nothing recorded
 
     def variant(dtype):

@@ -49,13 +49,12 @@ def bytes_per_particle(dim: int, threads: int | None = None, sps: bool = False, 
     from floodsph.nnps.cell_list import CellGrid, CellList
     from floodsph.particles import ParticleSet
     from floodsph.physics.forces import BUFFER_ROWS_MAX
-    from floodsph.physics.rhs_symmetric import neighbour_width
+    from floodsph.physics.rhs_symmetric import empty_record, neighbour_width
     from floodsph.simulation import CELL_MARGIN
 
     record = []
-    if h_over_dx > 0.0:  # the neighbour record, (width,) int32, and its count
-        width = neighbour_width(dim, 2.0 * h_over_dx * CELL_MARGIN)
-        record = [np.zeros((1, width), np.int32), np.zeros(1, np.int32)]
+    if h_over_dx > 0.0:  # the neighbour record: its pool and where each particle's record begins
+        record = list(empty_record(1, neighbour_width(dim, 2.0 * h_over_dx * CELL_MARGIN)))
     threads = numba.get_num_threads() if threads is None else threads
     buffer_rows = 1 if threads == 1 else int(math.ceil(BUFFER_ROWS_MAX))  # an upper bound on several threads
     one = SimpleNamespace(

@@ -60,7 +60,7 @@ def test_a_reused_record_gives_the_rates_of_a_cell_walk_bit_for_bit(block, dim, 
         fast.neighbour_record_width = lambda cell_list: width
     _rates(fast, ps, cl, c, ps.pos, "record")
     if width is not None:
-        assert np.count_nonzero(fast._near_count[:n] > width) > n // 4  # the fallback is exercised
+        assert np.count_nonzero(fast._near_start[:n] < 0) > n // 4  # the fallback is exercised
     assert fast.can_reuse(cl, n, 0.005 * c.h * np.sqrt(dim))
     got = _rates(fast, ps, cl, c, moved, "reuse")
     ref = _rates(RateEvaluator(c, chunks=chunks), ps, cl, c, moved, "walk")
@@ -99,11 +99,13 @@ def test_the_record_is_not_reused_after_a_sort_or_a_long_move():
 ], ids=["inflow-2d", "dambreak-3d"])
 def test_a_run_reusing_the_neighbours_is_the_cell_walks_run_bit_for_bit(case, dx, overrides):
     """40 whole steps (sort, two evaluations, open boundaries) with and without the reuse give identical
-    particles (1 to 2 % of them have more candidates than their record holds here, and are walked from
-    the cells), and the reuse took every second evaluation."""
+    particles, and the reuse took every second evaluation. The record's pool holds 4 pairs per particle
+    here (the default about 16 in 2D, 72 in 3D), so that both paths run: some particles are summed from
+    their records, the rest, whose records did not fit, are walked from the cells."""
     sims = []
     for reuse in (True, False):
         sim = Simulation(build_case(load_case_config(case, dx=dx, overrides=overrides)), reuse_neighbours=reuse)
+        sim.rates.neighbour_record_width = lambda cell_list: 1 + 4  # a count and 4 pairs
         sim.prepare()
         for _ in range(40):
             sim.time += sim.step(1.0)
@@ -112,6 +114,7 @@ def test_a_run_reusing_the_neighbours_is_the_cell_walks_run_bit_for_bit(case, dx
     assert fast.rates.reused_evaluations == 40 and ref.rates.reused_evaluations == 0
     a, b = fast.particles, ref.particles
     assert a.n == b.n and a.next_id == b.next_id
-    assert np.count_nonzero(fast.rates._near_count[: a.n] > fast.rates._near.shape[1]) > 0  # the fallback ran
+    walked = np.count_nonzero(fast.rates._near_start[: a.n] < 0)
+    assert 0 < walked < a.n  # both paths ran
     for name in ("ident", "kind", "zone", "pos", "vel", "rho"):
         assert np.array_equal(getattr(a, name)[: a.n], getattr(b, name)[: b.n]), name

@@ -16,6 +16,7 @@ from .rhs_symmetric import (
     NEIGHBOURS_WALK,
     NeighbourList,
     chunk_windows,
+    empty_record,
     neighbour_width,
     particle_rates_symmetric,
 )
@@ -90,8 +91,8 @@ class RateEvaluator:
         self.gravity = tuple(float(g) for g in c.gravity)
         self.timer = NULL_TIMER  #: a floodsph.profiling.PhaseTimer for ``run --profile``
         self.reuse_neighbours = bool(reuse_neighbours) and pair_loop == "symmetric"
-        self._near = np.zeros((0, 0), dtype=np.int32)  # the NeighbourList record and its counts
-        self._near_count = np.zeros(0, dtype=np.int32)
+        self._near_per_particle = 0  # the NeighbourList pool, its entries per particle and where each record begins
+        self._near, self._near_start = empty_record(0, 0)
         self._recorded = None  # (n, cell list, its sort count) of the evaluation that recorded, or None
         #: evaluations that walked a record instead of the cells (the bench, tests)
         self.reused_evaluations = 0
@@ -99,11 +100,11 @@ class RateEvaluator:
     def work_arrays(self) -> list[np.ndarray]:
         """The particle-sized work arrays this evaluator holds (the symmetric loop's chunk windows and
         the neighbour record)."""
-        return [self._partial, self._near, self._near_count]
+        return [self._partial, self._near, self._near_start]
 
     def neighbour_record_width(self, cell_list) -> int:
-        """Width of the neighbour record: :func:`~floodsph.physics.rhs_symmetric.neighbour_width` of the
-        reach (the cell size, 2h with the cell list's margin) over Δl."""
+        """Pool entries per particle of the neighbour record: :func:`~floodsph.physics.rhs_symmetric.neighbour_width`
+        of the reach (the cell size, 2h with the cell list's margin) over Δl."""
         return neighbour_width(self.constants.dim, cell_list.grid.cell_size / self.constants.dx)
 
     def can_reuse(self, cell_list, n: int, max_displacement: float) -> bool:
@@ -165,13 +166,13 @@ class RateEvaluator:
                 raise RuntimeError("a neighbour record is reused that this sort did not record")
             self.reused_evaluations += 1
         elif mode == NEIGHBOURS_RECORD:
-            if self._near_count.size < particles.capacity:
-                self._near = np.zeros((particles.capacity, self.neighbour_record_width(cell_list)), dtype=np.int32)
-                self._near_count = np.zeros(particles.capacity, dtype=np.int32)
+            if self._near_start.size < particles.capacity:
+                self._near_per_particle = self.neighbour_record_width(cell_list)
+                self._near, self._near_start = empty_record(particles.capacity, self._near_per_particle)
             self._recorded = (particles.n, cell_list, cell_list.sorts)
         else:
             self._recorded = None
-        return NeighbourList(self._near, self._near_count, mode, reach * reach)
+        return NeighbourList(self._near, self._near_start, self._near_per_particle, mode, reach * reach)
 
     def fill_chunk_table(self, n, threads, cell_list) -> int:
         """Fill :attr:`chunk_table` for ``n`` sorted particles on ``threads`` threads; its total rows."""

@@ -17,8 +17,8 @@ walks that record instead of the stencil whenever no pair can have come from bey
 into the support (the caller checks the predictor's displacements, :meth:`RateEvaluator.can_reuse
 <floodsph.physics.forces.RateEvaluator.can_reuse>`). It then sums the same pairs in the same order,
 so its rates are those of a cell walk, bit for bit, and faster (docs/performance.md). The record keeps
-the pairs that have a term (not wall–wall); a particle with more than a record's width is walked from
-the cells (:func:`_walk_particle`, the same sums).
+the pairs that have a term (not wall–wall); a particle whose record did not fit its chunk's share of
+the record's pool is walked from the cells (:func:`_walk_particle`, the same sums).
 """
 
 from __future__ import annotations
@@ -58,23 +58,36 @@ NEIGHBOURS_RECORD = 1  #: walk the cell stencil and record each particle's forwa
 NEIGHBOURS_REUSE = 2  #: walk the record of the last NEIGHBOURS_RECORD evaluation (the same sort)
 
 
+RECORD_SHARE = 1.2  #: pool entries per particle: this times the forward pairs of a uniform lattice, plus its count
+
+
 class NeighbourList(NamedTuple):
     """The forward candidates of each sorted particle, recorded by one evaluation for the next, and the
-    mode of the evaluation that takes it (a particle whose count exceeds the width is walked from the
-    cells)."""
+    mode of the evaluation that takes it. A particle's record is its count of pairs, then their b; the
+    records lie one after the other in a pool, each chunk's in the chunk's share of it,
+    ``per_particle`` entries for each of its particles: wall particles, with few pairs, leave room for
+    fluid ones with many. A particle whose record did not fit is walked from the cells."""
 
-    near: np.ndarray  #: (capacity, width) int32: near[a, :count[a]] are the b > a recorded for particle a
-    count: np.ndarray  #: (capacity,) int32: how many candidates a has within reach (> width: not all recorded)
+    near: np.ndarray  #: (capacity · per_particle,) int32: the pool; particle a's record begins at start[a]
+    start: np.ndarray  #: (capacity,) int32 (int64 for a pool of 2³¹ entries or more): −1 where a was not recorded
+    per_particle: int  #: pool entries per particle; chunk t's share is [first, past-last particle) × this
     mode: int  #: NEIGHBOURS_WALK | NEIGHBOURS_RECORD | NEIGHBOURS_REUSE
     reach2: float  #: squared reach [m²]: candidates closer than √reach2 (≥ 2h) are visited and recorded
 
 
+def empty_record(capacity: int, per_particle: int) -> tuple[np.ndarray, np.ndarray]:
+    """The (near, start) arrays of a :class:`NeighbourList` for ``capacity`` particles."""
+    size = capacity * per_particle
+    return np.zeros(size, dtype=np.int32), np.zeros(capacity, dtype=np.int32 if size < 2**31 else np.int64)
+
+
 def neighbour_width(dim: int, reach_over_dx: float) -> int:
-    """Width of a :class:`NeighbourList` record: 1.25 times the forward candidates of a particle in a
-    uniform lattice of spacing Δl within the reach (half of π r² or 4/3 π r³ over Δl^dim), plus 4; a
-    particle with more, in a compressed or disordered patch, is walked from the cells."""
+    """Pool entries per particle of a :class:`NeighbourList`: a count and RECORD_SHARE times the forward
+    pairs of a particle in a uniform lattice of spacing Δl within the reach (half of π r² or 4/3 π r³
+    over Δl^dim). A chunk whose particles have more, in a compressed patch, walks those that do not
+    fit from the cells."""
     ball = math.pi * reach_over_dx ** 2 if dim == 2 else 4.0 / 3.0 * math.pi * reach_over_dx ** 3
-    return int(math.ceil(1.25 * 0.5 * ball)) + 4
+    return 1 + int(math.ceil(RECORD_SHARE * 0.5 * ball))
 
 
 @njit(inline="always", cache=True)
@@ -205,21 +218,21 @@ def particle_rates_symmetric(state, n, cell_of, cells, consts, gravity, out, win
     pos, vel, rho, mass, kind, prr, sound, tau, vol = state
     cell_start, _, _, nx, n1, n2 = cells
     acc, drho, visc_max = out
-    near, near_count, mode, reach2 = neighbours
+    near, near_start, per_particle, mode, reach2 = neighbours
     _particle_rates_symmetric(pos, vel, rho, mass, kind, prr, sound, tau, vol, n, cell_of, cell_start, nx, n1, n2,
                               consts, gravity, acc, drho, visc_max, window, partial, counter, workers, near,
-                              near_count, mode, reach2)
+                              near_start, per_particle, mode, reach2)
 
 
 @njit(inline="always", cache=True)
 def _walk_cells(a, base, pos, vel, rho, mass, kind, prr, sound, tau, vol, cell_of, cell_start, nx, n1, n2, consts, dim,
-                part, near, near_count, record, reach2):
+                part, near, at, hi, record, reach2):
     """The pairs (a, b > a) of particle ``a`` from the cell stencil, into rows ``base`` + a, ``base`` + b of
     ``part``: the rest of a's own row of cells (from a + 1), then the forward rows (i1 + 1, i2), and in
     3D every (j1, i2 + 1); a candidate beyond √``reach2`` (≥ 2h) is outside the support, skipped. With
-    ``record`` the candidates that have a term are also written to ``near[a]`` as they are visited (so a
-    reuse sums the pairs in the order of this walk) and their count to ``near_count[a]``."""
-    width = near.shape[1]
+    ``record`` the candidates that have a term are also written to the pool ``near`` as they are
+    visited, after their count at ``near[at]`` and before ``near[hi]`` (so a reuse sums the pairs in the
+    order of this walk). Returns the record's entries, −1 if it did not fit."""
     ra = base + a
     c = cell_of[a]
     i0 = c % nx
@@ -228,7 +241,7 @@ def _walk_cells(a, base, pos, vel, rho, mass, kind, prr, sound, tau, vol, cell_o
     lo0, hi0 = neighbour_span(i0, nx)
     lo1, hi1 = neighbour_span(i1, n1)
     hi2 = neighbour_span(i2, n2)[1]
-    m = 0
+    m = at + 1  # the next entry: the count, then the pairs
     first = a + 1
     last = row_particles(cell_start, i1, i2, nx, n1, lo0, hi0)[1]
     for j2 in range(i2, hi2):
@@ -241,12 +254,13 @@ def _walk_cells(a, base, pos, vel, rho, mass, kind, prr, sound, tau, vol, cell_o
                 d2 = pos[a, 2] - pos[b, 2] if dim == 3 else 0.0
                 if d0 * d0 + d1 * d1 + d2 * d2 < reach2:
                     if record and _pair_counts(kind[a], kind[b]):
-                        if m < width:
-                            near[a, m] = b
+                        if m < hi:
+                            near[m] = b
                         m += 1
                     _pair(a, b, pos, vel, rho, mass, kind, prr, sound, tau, vol, consts, dim, part, ra, base + b)
-    if record:
-        near_count[a] = m
+    if record and m <= hi:
+        near[at] = m - at - 1
+    return m - at if m <= hi else -1
 
 
 @njit(inline="always", cache=True)
@@ -260,43 +274,47 @@ def _clear_window(t, window, part, dim):
 
 @njit(inline="always", cache=True)
 def _chunk_pairs(t, pos, vel, rho, mass, kind, prr, sound, tau, vol, cell_of, cell_start, nx, n1, n2, consts, dim,
-                 window, part, near, near_count, record, reach2):
+                 window, part, near, near_start, per_particle, record, reach2):
     """Visit every pair (a, b > a) of the particles a of chunk ``t`` from the cell stencil, into the
-    chunk's window of ``part`` (:func:`_walk_cells`, recording with ``record``)."""
+    chunk's window of ``part`` (:func:`_walk_cells`); with ``record`` their records go one after the
+    other into the chunk's share of the pool, and where each begins (−1: it did not fit) to ``near_start``."""
     base = _clear_window(t, window, part, dim)
+    at = window[t, 0] * per_particle
+    hi = window[t + 1, 0] * per_particle
     for a in range(window[t, 0], window[t + 1, 0]):
-        _walk_cells(a, base, pos, vel, rho, mass, kind, prr, sound, tau, vol, cell_of, cell_start, nx, n1, n2, consts,
-                    dim, part, near, near_count, record, reach2)
+        used = _walk_cells(a, base, pos, vel, rho, mass, kind, prr, sound, tau, vol, cell_of, cell_start, nx, n1, n2,
+                           consts, dim, part, near, at, hi, record, reach2)
+        if record:
+            near_start[a] = at if used >= 0 else -1
+            at += max(used, 0)
 
 
 @njit(fastmath=True, error_model="numpy", cache=True)
 def _walk_particle(a, base, pos, vel, rho, mass, kind, prr, sound, tau, vol, cell_of, cell_start, nx, n1, n2, consts,
-                   dim, part, near, near_count, reach2):
+                   dim, part, near, reach2):
     """:func:`_walk_cells` of particle ``a`` without a record: the recorded walk's path for a particle whose
-    record overflowed. Not inlined, so that the recorded walk's loop keeps one pair site (two cost it
+    record did not fit. Not inlined, so that the recorded walk's loop keeps one pair site (two cost it
     most of its gain, measured); compiled with the parallel kernels' NumPy error model (no exception
     from a division by zero in a NaN state, and the same sums)."""
     _walk_cells(a, base, pos, vel, rho, mass, kind, prr, sound, tau, vol, cell_of, cell_start, nx, n1, n2, consts, dim,
-                part, near, near_count, False, reach2)
+                part, near, 0, 0, False, reach2)
 
 
 @njit(inline="always", cache=True)
 def _chunk_pairs_recorded(t, pos, vel, rho, mass, kind, prr, sound, tau, vol, cell_of, cell_start, nx, n1, n2, consts,
-                          dim, window, part, near, near_count, reach2):
-    """:func:`_chunk_pairs` from the record of a recording walk on the same sort, ``near[a, :near_count[a]]``:
-    the same pairs in the same order; a particle with more candidates than the record's width is walked
-    from the cells."""
+                          dim, window, part, near, near_start, reach2):
+    """:func:`_chunk_pairs` from the records of a recording walk on the same sort: the same pairs in the
+    same order; a particle that was not recorded is walked from the cells."""
     base = _clear_window(t, window, part, dim)
-    width = near.shape[1]
     for a in range(window[t, 0], window[t + 1, 0]):
-        count = near_count[a]
-        if count > width:
+        at = near_start[a]
+        if at < 0:
             _walk_particle(a, base, pos, vel, rho, mass, kind, prr, sound, tau, vol, cell_of, cell_start, nx, n1, n2,
-                           consts, dim, part, near, near_count, reach2)
+                           consts, dim, part, near, reach2)
             continue
         ra = base + a
-        for k in range(count):
-            b = near[a, k]
+        for k in range(at + 1, at + 1 + near[at]):
+            b = near[k]
             _pair(a, b, pos, vel, rho, mass, kind, prr, sound, tau, vol, consts, dim, part, ra, base + b)
 
 
@@ -346,8 +364,8 @@ def _chunk_sum(t, kind, ddt_coef, gravity, dim, window, part, acc, drho, visc_ma
 # price is compile time: this kernel is most of a cold start's JIT.
 @njit(parallel=True, fastmath=True, cache=True)
 def _particle_rates_symmetric(pos, vel, rho, mass, kind, prr, sound, tau, vol, n, cell_of, cell_start, nx, n1, n2,
-                              consts, gravity, acc, drho, visc_max, window, part, counter, workers, near, near_count,
-                              mode, reach2):
+                              consts, gravity, acc, drho, visc_max, window, part, counter, workers, near, near_start,
+                              per_particle, mode, reach2):
     dim = len(gravity)
     n_chunks = window.shape[0] - 1
     workers = min(workers, n_chunks)
@@ -359,7 +377,7 @@ def _particle_rates_symmetric(pos, vel, rho, mass, kind, prr, sound, tau, vol, n
             t = claim(counter, 0)
             while t < n_chunks:
                 _chunk_pairs_recorded(t, pos, vel, rho, mass, kind, prr, sound, tau, vol, cell_of, cell_start, nx, n1,
-                                      n2, consts, dim, window, part, near, near_count, reach2)
+                                      n2, consts, dim, window, part, near, near_start, reach2)
                 t = claim(counter, 0)
     else:
         record = mode == NEIGHBOURS_RECORD
@@ -367,7 +385,7 @@ def _particle_rates_symmetric(pos, vel, rho, mass, kind, prr, sound, tau, vol, n
             t = claim(counter, 0)
             while t < n_chunks:
                 _chunk_pairs(t, pos, vel, rho, mass, kind, prr, sound, tau, vol, cell_of, cell_start, nx, n1, n2,
-                             consts, dim, window, part, near, near_count, record, reach2)
+                             consts, dim, window, part, near, near_start, per_particle, record, reach2)
                 t = claim(counter, 0)
     for _ in prange(workers):
         t = claim(counter, 1)
