@@ -194,9 +194,11 @@ class CellList:
     def __init__(self, grid: CellGrid, capacity: int):
         self.grid = grid
         self.cell_start = np.zeros(grid.n_cells + 2, dtype=np.int64)
-        self._cell = np.zeros(capacity, dtype=np.int64)
-        self._order = np.zeros(capacity, dtype=np.int64)
-        self.cell_of = np.zeros(capacity, dtype=np.int64)  #: cell of each particle, in sorted order
+        #: the dtype of the per-particle cell numbers and order: int32 while the cells and the capacity allow
+        self.index_dtype = np.int32 if max(grid.n_cells + 1, capacity) < 2**31 else np.int64
+        self._cell = np.zeros(capacity, dtype=self.index_dtype)
+        self._order = np.zeros(capacity, dtype=self.index_dtype)
+        self.cell_of = np.zeros(capacity, dtype=self.index_dtype)  #: cell of each particle, in sorted order
         self.sorts = 0  #: how many times :meth:`sort` ran: what was derived from one sort is valid while it holds
 
     def as_tuple(self) -> CellArrays:
@@ -210,9 +212,11 @@ class CellList:
     def resize(self, capacity: int) -> None:
         """Grow the work arrays (called outside the hot loop when the particle capacity grows)."""
         if capacity > self._cell.size:
-            self._cell = np.zeros(capacity, dtype=np.int64)
-            self._order = np.zeros(capacity, dtype=np.int64)
-            self.cell_of = np.zeros(capacity, dtype=np.int64)
+            if capacity >= 2**31:
+                self.index_dtype = np.int64
+            self._cell = np.zeros(capacity, dtype=self.index_dtype)
+            self._order = np.zeros(capacity, dtype=self.index_dtype)
+            self.cell_of = np.zeros(capacity, dtype=self.index_dtype)
 
     def sort(self, particles, scratch) -> None:
         """Bin and reorder ``particles`` by cell, dropping dead slots; ``scratch`` is a same-capacity
