@@ -13,7 +13,6 @@ from floodsph.nnps.cell_list import CellGrid, CellList
 from floodsph.particles import ParticleSet
 from floodsph.physics.constants import PhysicsConstants, smoothing_length
 from floodsph.physics.forces import RateEvaluator
-from floodsph.physics.rhs_symmetric import RECORD_END, read_step, record_step
 from floodsph.simulation import Simulation
 
 from particle_blocks import random_block, random_block_3d
@@ -100,13 +99,13 @@ def test_the_record_is_not_reused_after_a_sort_or_a_long_move():
 ], ids=["inflow-2d", "dambreak-3d"])
 def test_a_run_reusing_the_neighbours_is_the_cell_walks_run_bit_for_bit(case, dx, overrides):
     """40 whole steps (sort, two evaluations, open boundaries) with and without the reuse give identical
-    particles, and the reuse took every second evaluation. The record's pool holds 5 bytes per particle
-    here (the default 19 in 2D, 81 in 3D), so that both paths run: some particles are summed from
+    particles, and the reuse took every second evaluation. The record's pool holds 4 pairs per particle
+    here (the default about 16 in 2D, 72 in 3D), so that both paths run: some particles are summed from
     their records, the rest, whose records did not fit, are walked from the cells."""
     sims = []
     for reuse in (True, False):
         sim = Simulation(build_case(load_case_config(case, dx=dx, overrides=overrides)), reuse_neighbours=reuse)
-        sim.rates.neighbour_record_width = lambda cell_list: 5  # about 4 pairs and the record's end
+        sim.rates.neighbour_record_width = lambda cell_list: 1 + 4  # a count and 4 pairs
         sim.prepare()
         for _ in range(40):
             sim.time += sim.step(1.0)
@@ -119,27 +118,3 @@ def test_a_run_reusing_the_neighbours_is_the_cell_walks_run_bit_for_bit(case, dx
     assert 0 < walked < a.n  # both paths ran
     for name in ("ident", "kind", "zone", "pos", "vel", "rho"):
         assert np.array_equal(getattr(a, name)[: a.n], getattr(b, name)[: b.n]), name
-
-
-def test_a_recorded_step_reads_back_as_itself_whatever_its_size():
-    """record_step / read_step round-trip every step size a record can hold, one byte up to 127, two up
-    to 16 383, and so on; bytes at or past the limit are not written, and the count still says how many
-    were needed (so an overflowing record is recognised)."""
-    rng = np.random.default_rng(3)
-    steps = [1, 2, 127, 128, 129, 16_383, 16_384, 2**21 - 1, 2**21, 2**31 - 1]
-    steps += list(rng.integers(1, 2**31, 200))
-    near = np.zeros(8 * len(steps) + 1, dtype=np.uint8)
-    m = 0
-    for step in steps:
-        m = record_step(near, m, near.size, int(step))
-    near[m] = RECORD_END
-    at, got = 0, []
-    while True:
-        step, at = read_step(near, at)
-        if step == RECORD_END:
-            break
-        got.append(step)
-    assert got == [int(s) for s in steps] and at == m + 1
-    assert [record_step(near, 0, near.size, s) for s in (127, 128, 16_383, 16_384)] == [1, 2, 2, 3]
-    short = np.zeros(2, dtype=np.uint8)
-    assert record_step(short, 0, 1, 2**20) == 3 and short[1] == 0  # three bytes needed, one written

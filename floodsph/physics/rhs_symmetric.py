@@ -58,23 +58,19 @@ NEIGHBOURS_RECORD = 1  #: walk the cell stencil and record each particle's forwa
 NEIGHBOURS_REUSE = 2  #: walk the record of the last NEIGHBOURS_RECORD evaluation (the same sort)
 
 
-RECORD_SHARE = 1.2  #: pool bytes per particle: this times the forward pairs of a uniform lattice, plus RECORD_SPARE
-RECORD_SPARE = (0, 0, 3, 9)  #: [dim]: the bytes of a record beyond one per pair: its end and its jumps between rows
-RECORD_END = 0  #: the byte that ends a record (no pair is 0 on from the last)
+RECORD_SHARE = 1.2  #: pool entries per particle: this times the forward pairs of a uniform lattice, plus its count
 
 
 class NeighbourList(NamedTuple):
     """The forward candidates of each sorted particle, recorded by one evaluation for the next, and the
-    mode of the evaluation that takes it. A particle's record is a byte string: for each pair, b minus
-    the last pair's b (a for the first) in 7-bit groups, low group first, the high bit set on every
-    group but the last (so one byte within a row of cells, two or three for a jump to the next row),
-    then RECORD_END. The records lie one after the other in a pool, each chunk's in the chunk's share
-    of it, ``per_particle`` bytes for each of its particles: wall particles, with few pairs, leave
-    room for fluid ones with many. A particle whose record did not fit is walked from the cells."""
+    mode of the evaluation that takes it. A particle's record is its count of pairs, then their b; the
+    records lie one after the other in a pool, each chunk's in the chunk's share of it,
+    ``per_particle`` entries for each of its particles: wall particles, with few pairs, leave room for
+    fluid ones with many. A particle whose record did not fit is walked from the cells."""
 
-    near: np.ndarray  #: (capacity · per_particle,) uint8: the pool; particle a's record begins at start[a]
-    start: np.ndarray  #: (capacity,) int32 (int64 for a pool of 2³¹ bytes or more): −1 where a was not recorded
-    per_particle: int  #: pool bytes per particle; chunk t's share is [first, past-last particle) × this
+    near: np.ndarray  #: (capacity · per_particle,) int32: the pool; particle a's record begins at start[a]
+    start: np.ndarray  #: (capacity,) int32 (int64 for a pool of 2³¹ entries or more): −1 where a was not recorded
+    per_particle: int  #: pool entries per particle; chunk t's share is [first, past-last particle) × this
     mode: int  #: NEIGHBOURS_WALK | NEIGHBOURS_RECORD | NEIGHBOURS_REUSE
     reach2: float  #: squared reach [m²]: candidates closer than √reach2 (≥ 2h) are visited and recorded
 
@@ -82,50 +78,16 @@ class NeighbourList(NamedTuple):
 def empty_record(capacity: int, per_particle: int) -> tuple[np.ndarray, np.ndarray]:
     """The (near, start) arrays of a :class:`NeighbourList` for ``capacity`` particles."""
     size = capacity * per_particle
-    return np.zeros(size, dtype=np.uint8), np.zeros(capacity, dtype=np.int32 if size < 2**31 else np.int64)
+    return np.zeros(size, dtype=np.int32), np.zeros(capacity, dtype=np.int32 if size < 2**31 else np.int64)
 
 
 def neighbour_width(dim: int, reach_over_dx: float) -> int:
-    """Pool bytes per particle of a :class:`NeighbourList`: RECORD_SHARE times the forward pairs of a
-    particle in a uniform lattice of spacing Δl within the reach (half of π r² or 4/3 π r³ over
-    Δl^dim), plus RECORD_SPARE[dim]. A chunk whose particles have more, in a compressed patch, walks
-    those that do not fit from the cells."""
+    """Pool entries per particle of a :class:`NeighbourList`: a count and RECORD_SHARE times the forward
+    pairs of a particle in a uniform lattice of spacing Δl within the reach (half of π r² or 4/3 π r³
+    over Δl^dim). A chunk whose particles have more, in a compressed patch, walks those that do not
+    fit from the cells."""
     ball = math.pi * reach_over_dx ** 2 if dim == 2 else 4.0 / 3.0 * math.pi * reach_over_dx ** 3
-    return RECORD_SPARE[dim] + int(math.ceil(RECORD_SHARE * 0.5 * ball))
-
-
-@njit(inline="always", cache=True)
-def record_step(near, m, hi, step):
-    """Write ``step`` (≥ 1) to the record bytes ``near`` from byte ``m`` on, 7 bits a byte, low bits first,
-    the high bit set where more follow (:class:`NeighbourList`); a byte at or past ``hi`` is not
-    written. Returns the byte after it."""
-    while step > 127:
-        if m < hi:
-            near[m] = (step & 127) | 128
-        m += 1
-        step >>= 7
-    if m < hi:
-        near[m] = step
-    return m + 1
-
-
-@njit(inline="always", cache=True)
-def read_step(near, at):
-    """(the step written by :func:`record_step` at byte ``at`` of ``near``, the byte after it); RECORD_END
-    reads as 0."""
-    step = int(near[at])
-    at += 1
-    if step > 127:
-        step &= 127
-        shift = 7
-        more = True
-        while more:
-            group = int(near[at])
-            at += 1
-            step |= (group & 127) << shift
-            shift += 7
-            more = group > 127
-    return step, at
+    return 1 + int(math.ceil(RECORD_SHARE * 0.5 * ball))
 
 
 @njit(inline="always", cache=True)
@@ -269,8 +231,8 @@ def _walk_cells(a, base, pos, vel, rho, mass, kind, prr, sound, tau, vol, cell_o
     ``part``: the rest of a's own row of cells (from a + 1), then the forward rows (i1 + 1, i2), and in
     3D every (j1, i2 + 1); a candidate beyond √``reach2`` (≥ 2h) is outside the support, skipped. With
     ``record`` the candidates that have a term are also written to the pool ``near`` as they are
-    visited (:class:`NeighbourList`), from ``near[at]`` on and before ``near[hi]``, so that a reuse
-    sums the pairs in the order of this walk. Returns the record's bytes, −1 if it did not fit."""
+    visited, after their count at ``near[at]`` and before ``near[hi]`` (so a reuse sums the pairs in the
+    order of this walk). Returns the record's entries, −1 if it did not fit."""
     ra = base + a
     c = cell_of[a]
     i0 = c % nx
@@ -279,8 +241,7 @@ def _walk_cells(a, base, pos, vel, rho, mass, kind, prr, sound, tau, vol, cell_o
     lo0, hi0 = neighbour_span(i0, nx)
     lo1, hi1 = neighbour_span(i1, n1)
     hi2 = neighbour_span(i2, n2)[1]
-    m = at  # the next record byte
-    last_b = a  # the last pair recorded
+    m = at + 1  # the next entry: the count, then the pairs
     first = a + 1
     last = row_particles(cell_start, i1, i2, nx, n1, lo0, hi0)[1]
     for j2 in range(i2, hi2):
@@ -293,13 +254,12 @@ def _walk_cells(a, base, pos, vel, rho, mass, kind, prr, sound, tau, vol, cell_o
                 d2 = pos[a, 2] - pos[b, 2] if dim == 3 else 0.0
                 if d0 * d0 + d1 * d1 + d2 * d2 < reach2:
                     if record and _pair_counts(kind[a], kind[b]):
-                        m = record_step(near, m, hi, b - last_b)
-                        last_b = b
+                        if m < hi:
+                            near[m] = b
+                        m += 1
                     _pair(a, b, pos, vel, rho, mass, kind, prr, sound, tau, vol, consts, dim, part, ra, base + b)
-    if record:
-        if m < hi:
-            near[m] = RECORD_END
-        m += 1
+    if record and m <= hi:
+        near[at] = m - at - 1
     return m - at if m <= hi else -1
 
 
@@ -353,12 +313,8 @@ def _chunk_pairs_recorded(t, pos, vel, rho, mass, kind, prr, sound, tau, vol, ce
                            consts, dim, part, near, reach2)
             continue
         ra = base + a
-        b = a
-        while True:
-            step, at = read_step(near, at)
-            if step == RECORD_END:
-                break
-            b += step
+        for k in range(at + 1, at + 1 + near[at]):
+            b = near[k]
             _pair(a, b, pos, vel, rho, mass, kind, prr, sound, tau, vol, consts, dim, part, ra, base + b)
 
 
