@@ -53,7 +53,7 @@ def main(argv=None) -> int:
     rows = rates.fill_chunk_table(n, threads, sim.cell_list)  # the chunks a run would use
     window = rates.chunk_table
     counter = np.zeros(2, dtype=np.int64)
-    walk = NeighbourList(*empty_record(0, 1), 1, NEIGHBOURS_WALK,
+    walk = NeighbourList(*empty_record(0, 1, sim.constants.dim), 1, NEIGHBOURS_WALK,
                          sim.cell_list.grid.cell_size ** 2)  # the cell walk, nothing recorded
 
     def variant(dtype):

@@ -54,7 +54,7 @@ def bytes_per_particle(dim: int, threads: int | None = None, sps: bool = False, 
 
     record = []
     if h_over_dx > 0.0:  # the neighbour record: its pool and where each particle's record begins
-        record = list(empty_record(1, neighbour_width(dim, 2.0 * h_over_dx * CELL_MARGIN)))
+        record = list(empty_record(1, neighbour_width(dim, 2.0 * h_over_dx * CELL_MARGIN), dim))
     threads = numba.get_num_threads() if threads is None else threads
     buffer_rows = 1 if threads == 1 else int(math.ceil(BUFFER_ROWS_MAX))  # an upper bound on several threads
     one = SimpleNamespace(

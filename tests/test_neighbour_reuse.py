@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from numba import njit
 
 from floodsph.case.build import build_case
 from floodsph.config.load import load_case_config
@@ -13,6 +14,7 @@ from floodsph.nnps.cell_list import CellGrid, CellList
 from floodsph.particles import ParticleSet
 from floodsph.physics.constants import PhysicsConstants, smoothing_length
 from floodsph.physics.forces import RateEvaluator
+from floodsph.physics.rhs_symmetric import RECORD_DTYPE, RECORD_END, read_pair, record_pair
 from floodsph.simulation import Simulation
 
 from particle_blocks import random_block, random_block_3d
@@ -99,13 +101,14 @@ def test_the_record_is_not_reused_after_a_sort_or_a_long_move():
 ], ids=["inflow-2d", "dambreak-3d"])
 def test_a_run_reusing_the_neighbours_is_the_cell_walks_run_bit_for_bit(case, dx, overrides):
     """40 whole steps (sort, two evaluations, open boundaries) with and without the reuse give identical
-    particles, and the reuse took every second evaluation. The record's pool holds 4 pairs per particle
-    here (the default about 16 in 2D, 72 in 3D), so that both paths run: some particles are summed from
+    particles, and the reuse took every second evaluation. The record's pool holds 5 entries per particle
+    here (about 4 pairs and the record's end; the default 17 int32 in 2D, 81 bytes in 3D), so that both
+    paths run: some particles are summed from
     their records, the rest, whose records did not fit, are walked from the cells."""
     sims = []
     for reuse in (True, False):
         sim = Simulation(build_case(load_case_config(case, dx=dx, overrides=overrides)), reuse_neighbours=reuse)
-        sim.rates.neighbour_record_width = lambda cell_list: 1 + 4  # a count and 4 pairs
+        sim.rates.neighbour_record_width = lambda cell_list: 5
         sim.prepare()
         for _ in range(40):
             sim.time += sim.step(1.0)
@@ -118,3 +121,66 @@ def test_a_run_reusing_the_neighbours_is_the_cell_walks_run_bit_for_bit(case, dx
     assert 0 < walked < a.n  # both paths ran
     for name in ("ident", "kind", "zone", "pos", "vel", "rho"):
         assert np.array_equal(getattr(a, name)[: a.n], getattr(b, name)[: b.n]), name
+
+
+@njit(cache=True)
+def _write_pairs(near, pairs, first, hi):
+    """The record of ``pairs`` (increasing, after particle ``first``) written as the walk writes it; its entries."""
+    m = 0
+    last_b = first
+    for b in pairs:
+        m = record_pair(near, m, hi, b, last_b)
+        last_b = b
+    if m < hi:
+        near[m] = RECORD_END
+    return m + 1
+
+
+@njit(cache=True)
+def _read_pairs(near, first, out):
+    """The pairs of the record at entry 0, as the reuse reads it, into ``out``; (their count, entries read)."""
+    k = 0
+    at = 0
+    b = first
+    while True:
+        b, at = read_pair(near, at, b)
+        if b == RECORD_END:
+            break
+        out[k] = b
+        k += 1
+    return k, at
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_a_record_reads_back_the_pairs_written_whatever_their_gaps(dim):
+    """The record format of each dimension (int32 indices in 2D, 1–5 byte steps in 3D) gives back the
+    pairs written, for gaps of 1 to 2³¹ indices, and one byte at each 7-bit boundary more in 3D; an
+    entry at or past the limit is not written, but counted (so a record that did not fit is recognised)."""
+    rng = np.random.default_rng(dim)
+    gaps = np.array([1, 1, 126, 127, 128, 129, 16_383, 16_384, 2**21 - 1, 2**21, 5, 2**28], dtype=np.int64)
+    gaps = np.concatenate([gaps, rng.integers(1, 300, 300), rng.integers(1, 2**24, 20)])
+    first = 7
+    pairs = first + np.cumsum(gaps)
+    assert pairs[-1] < 2**31
+    near = np.zeros(8 * pairs.size + 1, dtype=RECORD_DTYPE[dim])
+    used = _write_pairs(near, pairs, first, near.size)
+    out = np.zeros(pairs.size, dtype=np.int64)
+    count, read = _read_pairs(near, first, out)
+    assert count == pairs.size and read == used and np.array_equal(out, pairs)
+    if dim == 3:  # bytes: one for a step up to 127, two up to 16 383, three up to 2^21 − 1
+        steps = np.array([127, 128, 16_383, 16_384, 2**21 - 1, 2**21])
+        one = np.zeros(8, dtype=np.uint8)
+        assert [_write_pairs(one, np.array([first + g]), first, one.size) - 1 for g in steps] == [1, 2, 2, 3, 3, 4]
+    else:
+        assert used == pairs.size + 1
+    short = np.zeros(3, dtype=RECORD_DTYPE[dim])
+    assert _write_pairs(short, pairs[:40], first, 2) == _entries_of(pairs[:40], first, dim)
+    assert short[2] == 0  # nothing written at or past the limit
+
+
+def _entries_of(pairs, first, dim):
+    """Entries of the record of ``pairs`` in ``dim`` dimensions, counted in Python: the walk's count."""
+    if dim == 2:
+        return pairs.size + 1
+    steps = np.diff(np.concatenate([[first], pairs]))
+    return int(sum((int(s).bit_length() + 6) // 7 for s in steps)) + 1

@@ -92,7 +92,7 @@ class RateEvaluator:
         self.timer = NULL_TIMER  #: a floodsph.profiling.PhaseTimer for ``run --profile``
         self.reuse_neighbours = bool(reuse_neighbours) and pair_loop == "symmetric"
         self._near_per_particle = 0  # the NeighbourList pool, its entries per particle and where each record begins
-        self._near, self._near_start = empty_record(0, 0)
+        self._near, self._near_start = empty_record(0, 0, c.dim)
         self._recorded = None  # (n, cell list, its sort count) of the evaluation that recorded, or None
         #: evaluations that walked a record instead of the cells (the bench, tests)
         self.reused_evaluations = 0
@@ -168,7 +168,8 @@ class RateEvaluator:
         elif mode == NEIGHBOURS_RECORD:
             if self._near_start.size < particles.capacity:
                 self._near_per_particle = self.neighbour_record_width(cell_list)
-                self._near, self._near_start = empty_record(particles.capacity, self._near_per_particle)
+                self._near, self._near_start = empty_record(particles.capacity, self._near_per_particle,
+                                                          self.constants.dim)
             self._recorded = (particles.n, cell_list, cell_list.sorts)
         else:
             self._recorded = None

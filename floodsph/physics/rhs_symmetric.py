@@ -27,7 +27,8 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit, prange
+from numba import njit, prange, types
+from numba.extending import overload
 
 from ..nnps.cell_list import neighbour_span, row_particles
 from ..threads import claim
@@ -58,36 +59,103 @@ NEIGHBOURS_RECORD = 1  #: walk the cell stencil and record each particle's forwa
 NEIGHBOURS_REUSE = 2  #: walk the record of the last NEIGHBOURS_RECORD evaluation (the same sort)
 
 
-RECORD_SHARE = 1.2  #: pool entries per particle: this times the forward pairs of a uniform lattice, plus its count
+#: [dim]: the record's entries: int32 indices in 2D (the fastest), bytes in 3D (the smallest; a record
+#: of int32 would be 300 of the 3D bench's 700 B/particle), docs/performance.md
+RECORD_DTYPE = (None, None, np.int32, np.uint8)
+RECORD_END = 0  #: the entry that ends a record: no pair is b = 0 (b > a ≥ 0) nor a step of 0
+RECORD_SHARE = 1.2  #: pool entries per particle: this times the forward pairs of a uniform lattice, plus RECORD_SPARE
+RECORD_SPARE = (0, 0, 1, 9)  #: [dim]: entries of a record beyond one per pair: its end, and in 3D the jumps' bytes
 
 
 class NeighbourList(NamedTuple):
     """The forward candidates of each sorted particle, recorded by one evaluation for the next, and the
-    mode of the evaluation that takes it. A particle's record is its count of pairs, then their b; the
-    records lie one after the other in a pool, each chunk's in the chunk's share of it,
-    ``per_particle`` entries for each of its particles: wall particles, with few pairs, leave room for
-    fluid ones with many. A particle whose record did not fit is walked from the cells."""
+    mode of the evaluation that takes it. A particle's record is its pairs in visiting order, then
+    RECORD_END: each pair an entry of :func:`record_pair`. The records lie one after the other in a
+    pool, each chunk's in the chunk's share of it, ``per_particle`` entries for each of its particles:
+    wall particles, with few pairs, leave room for fluid ones with many. A particle whose record did
+    not fit is walked from the cells."""
 
-    near: np.ndarray  #: (capacity · per_particle,) int32: the pool; particle a's record begins at start[a]
+    near: np.ndarray  #: (capacity · per_particle,) RECORD_DTYPE[dim]: the pool; a's record begins at start[a]
     start: np.ndarray  #: (capacity,) int32 (int64 for a pool of 2³¹ entries or more): −1 where a was not recorded
     per_particle: int  #: pool entries per particle; chunk t's share is [first, past-last particle) × this
     mode: int  #: NEIGHBOURS_WALK | NEIGHBOURS_RECORD | NEIGHBOURS_REUSE
     reach2: float  #: squared reach [m²]: candidates closer than √reach2 (≥ 2h) are visited and recorded
 
 
-def empty_record(capacity: int, per_particle: int) -> tuple[np.ndarray, np.ndarray]:
-    """The (near, start) arrays of a :class:`NeighbourList` for ``capacity`` particles."""
+def empty_record(capacity: int, per_particle: int, dim: int) -> tuple[np.ndarray, np.ndarray]:
+    """The (near, start) arrays of a :class:`NeighbourList` for ``capacity`` particles in ``dim`` dimensions."""
     size = capacity * per_particle
-    return np.zeros(size, dtype=np.int32), np.zeros(capacity, dtype=np.int32 if size < 2**31 else np.int64)
+    return (np.zeros(size, dtype=RECORD_DTYPE[dim]),
+            np.zeros(capacity, dtype=np.int32 if size < 2**31 else np.int64))
 
 
 def neighbour_width(dim: int, reach_over_dx: float) -> int:
-    """Pool entries per particle of a :class:`NeighbourList`: a count and RECORD_SHARE times the forward
-    pairs of a particle in a uniform lattice of spacing Δl within the reach (half of π r² or 4/3 π r³
-    over Δl^dim). A chunk whose particles have more, in a compressed patch, walks those that do not
-    fit from the cells."""
+    """Pool entries per particle of a :class:`NeighbourList`: RECORD_SHARE times the forward pairs of a
+    particle in a uniform lattice of spacing Δl within the reach (half of π r² or 4/3 π r³ over
+    Δl^dim), plus RECORD_SPARE[dim]. A chunk whose particles have more, in a compressed patch, walks
+    those that do not fit from the cells."""
     ball = math.pi * reach_over_dx ** 2 if dim == 2 else 4.0 / 3.0 * math.pi * reach_over_dx ** 3
-    return 1 + int(math.ceil(RECORD_SHARE * 0.5 * ball))
+    return RECORD_SPARE[dim] + int(math.ceil(RECORD_SHARE * 0.5 * ball))
+
+
+def record_pair(near, m, hi, b, last_b):
+    """Write pair ``b`` of a record whose last pair was ``last_b`` (the particle itself for the first)
+    to the pool ``near`` at entry ``m``; entries at or past ``hi`` are not written. Returns the entry
+    after it. int32 pools hold b; byte pools hold b − last_b, 7 bits a byte, low bits first, the high
+    bit set where more follow (one byte within a row of cells, two or three for a jump to the next)."""
+    raise NotImplementedError("compiled code only (numba overload)")
+
+
+def read_pair(near, at, last_b):
+    """(the pair written by :func:`record_pair` at entry ``at`` after pair ``last_b``, the entry after
+    it); (RECORD_END, …) at the end of the record."""
+    raise NotImplementedError("compiled code only (numba overload)")
+
+
+@overload(record_pair, inline="always")
+def _record_pair(near, m, hi, b, last_b):
+    if near.dtype == types.uint8:
+        def record_step(near, m, hi, b, last_b):
+            step = b - last_b
+            while step > 127:
+                if m < hi:
+                    near[m] = (step & 127) | 128
+                m += 1
+                step >>= 7
+            if m < hi:
+                near[m] = step
+            return m + 1
+        return record_step
+
+    def record_index(near, m, hi, b, last_b):
+        if m < hi:
+            near[m] = b
+        return m + 1
+    return record_index
+
+
+@overload(read_pair, inline="always")
+def _read_pair(near, at, last_b):
+    if near.dtype == types.uint8:
+        def read_step(near, at, last_b):
+            step = int(near[at])
+            at += 1
+            if step > 127:
+                step &= 127
+                shift = 7
+                more = True
+                while more:
+                    group = int(near[at])
+                    at += 1
+                    step |= (group & 127) << shift
+                    shift += 7
+                    more = group > 127
+            return (last_b + step if step != RECORD_END else RECORD_END), at
+        return read_step
+
+    def read_index(near, at, last_b):
+        return int(near[at]), at + 1
+    return read_index
 
 
 @njit(inline="always", cache=True)
@@ -231,8 +299,8 @@ def _walk_cells(a, base, pos, vel, rho, mass, kind, prr, sound, tau, vol, cell_o
     ``part``: the rest of a's own row of cells (from a + 1), then the forward rows (i1 + 1, i2), and in
     3D every (j1, i2 + 1); a candidate beyond √``reach2`` (≥ 2h) is outside the support, skipped. With
     ``record`` the candidates that have a term are also written to the pool ``near`` as they are
-    visited, after their count at ``near[at]`` and before ``near[hi]`` (so a reuse sums the pairs in the
-    order of this walk). Returns the record's entries, −1 if it did not fit."""
+    visited (:func:`record_pair`), from entry ``at`` on and before ``hi``, so that a reuse sums the
+    pairs in the order of this walk. Returns the record's entries, −1 if it did not fit."""
     ra = base + a
     c = cell_of[a]
     i0 = c % nx
@@ -241,7 +309,8 @@ def _walk_cells(a, base, pos, vel, rho, mass, kind, prr, sound, tau, vol, cell_o
     lo0, hi0 = neighbour_span(i0, nx)
     lo1, hi1 = neighbour_span(i1, n1)
     hi2 = neighbour_span(i2, n2)[1]
-    m = at + 1  # the next entry: the count, then the pairs
+    m = at  # the next record entry
+    last_b = a  # the last pair recorded
     first = a + 1
     last = row_particles(cell_start, i1, i2, nx, n1, lo0, hi0)[1]
     for j2 in range(i2, hi2):
@@ -254,12 +323,13 @@ def _walk_cells(a, base, pos, vel, rho, mass, kind, prr, sound, tau, vol, cell_o
                 d2 = pos[a, 2] - pos[b, 2] if dim == 3 else 0.0
                 if d0 * d0 + d1 * d1 + d2 * d2 < reach2:
                     if record and _pair_counts(kind[a], kind[b]):
-                        if m < hi:
-                            near[m] = b
-                        m += 1
+                        m = record_pair(near, m, hi, b, last_b)
+                        last_b = b
                     _pair(a, b, pos, vel, rho, mass, kind, prr, sound, tau, vol, consts, dim, part, ra, base + b)
-    if record and m <= hi:
-        near[at] = m - at - 1
+    if record:
+        if m < hi:
+            near[m] = RECORD_END
+        m += 1
     return m - at if m <= hi else -1
 
 
@@ -313,8 +383,11 @@ def _chunk_pairs_recorded(t, pos, vel, rho, mass, kind, prr, sound, tau, vol, ce
                            consts, dim, part, near, reach2)
             continue
         ra = base + a
-        for k in range(at + 1, at + 1 + near[at]):
-            b = near[k]
+        b = a
+        while True:
+            b, at = read_pair(near, at, b)
+            if b == RECORD_END:
+                break
             _pair(a, b, pos, vel, rho, mass, kind, prr, sound, tau, vol, consts, dim, part, ra, base + b)
 
 
