@@ -14,7 +14,7 @@ from floodsph.nnps.cell_list import CellGrid, CellList
 from floodsph.particles import ParticleSet
 from floodsph.physics.constants import PhysicsConstants, smoothing_length
 from floodsph.physics.forces import RateEvaluator
-from floodsph.physics.rhs_symmetric import RECORD_DTYPE, RECORD_END, read_pair, record_pair
+from floodsph.physics.rhs_symmetric import RECORD_DTYPE, RECORD_END, end_record, read_pair, record_pair
 from floodsph.simulation import Simulation
 
 from particle_blocks import random_block, random_block_3d
@@ -103,8 +103,8 @@ def test_a_run_reusing_the_neighbours_is_the_cell_walks_run_bit_for_bit(case, dx
     """40 whole steps (sort, two evaluations, open boundaries) with and without the reuse give identical
     particles, and the reuse took every second evaluation. The record's pool holds 5 entries per particle
     here (about 4 pairs and the record's end; the default 17 int32 in 2D, 81 bytes in 3D), so that both
-    paths run: some particles are summed from
-    their records, the rest, whose records did not fit, are walked from the cells."""
+    paths run: some particles are summed from their records, the rest, whose records did not fit, are
+    walked from the cells."""
     sims = []
     for reuse in (True, False):
         sim = Simulation(build_case(load_case_config(case, dx=dx, overrides=overrides)), reuse_neighbours=reuse)
@@ -131,9 +131,7 @@ def _write_pairs(near, pairs, first, hi):
     for b in pairs:
         m = record_pair(near, m, hi, b, last_b)
         last_b = b
-    if m < hi:
-        near[m] = RECORD_END
-    return m + 1
+    return end_record(near, m, hi)
 
 
 @njit(cache=True)
@@ -154,7 +152,7 @@ def _read_pairs(near, first, out):
 @pytest.mark.parametrize("dim", [2, 3])
 def test_a_record_reads_back_the_pairs_written_whatever_their_gaps(dim):
     """The record format of each dimension (int32 indices in 2D, 1–5 byte steps in 3D) gives back the
-    pairs written, for gaps of 1 to 2³¹ indices, and one byte at each 7-bit boundary more in 3D; an
+    pairs written, for gaps of 1 to 2²⁸ indices, and one byte at each 7-bit boundary more in 3D; an
     entry at or past the limit is not written, but counted (so a record that did not fit is recognised)."""
     rng = np.random.default_rng(dim)
     gaps = np.array([1, 1, 126, 127, 128, 129, 16_383, 16_384, 2**21 - 1, 2**21, 5, 2**28], dtype=np.int64)

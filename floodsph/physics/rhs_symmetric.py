@@ -106,6 +106,14 @@ def record_pair(near, m, hi, b, last_b):
     raise NotImplementedError("compiled code only (numba overload)")
 
 
+@njit(inline="always", cache=True)
+def end_record(near, m, hi):
+    """Write RECORD_END at entry ``m`` of the pool ``near`` (not at or past ``hi``); returns the entry after it."""
+    if m < hi:
+        near[m] = RECORD_END
+    return m + 1
+
+
 def read_pair(near, at, last_b):
     """(the pair written by :func:`record_pair` at entry ``at`` after pair ``last_b``, the entry after
     it); (RECORD_END, …) at the end of the record."""
@@ -327,9 +335,7 @@ def _walk_cells(a, base, pos, vel, rho, mass, kind, prr, sound, tau, vol, cell_o
                         last_b = b
                     _pair(a, b, pos, vel, rho, mass, kind, prr, sound, tau, vol, consts, dim, part, ra, base + b)
     if record:
-        if m < hi:
-            near[m] = RECORD_END
-        m += 1
+        m = end_record(near, m, hi)
     return m - at if m <= hi else -1
 
 
