@@ -1,4 +1,4 @@
-"""Command-line argument types: finite and positive numbers, output files and existing folders."""
+"""Command-line argument types: finite and positive numbers, thread counts, output files and existing folders."""
 
 from __future__ import annotations
 
@@ -36,6 +36,18 @@ def positive_int(text: str) -> int:
     if value < 1:
         raise argparse.ArgumentTypeError(f"{text!r} must be an integer >= 1")
     return value
+
+
+def thread_count(text: str) -> int | str:
+    """``auto`` or a thread count from 1 to NUMBA_NUM_THREADS (floodsph.threads.check_thread_count)."""
+    if text == "auto":
+        return text
+    from .threads import check_thread_count
+
+    try:
+        return check_thread_count(positive_int(text))
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
 
 
 def _no_file_above(path: Path, text: str) -> None:

@@ -8,7 +8,7 @@ import sys
 import traceback
 from pathlib import Path
 
-from .argtypes import finite_float, output_file, positive_float, positive_int
+from .argtypes import finite_float, output_file, positive_float, positive_int, thread_count
 from .config.errors import BudgetExceeded, CaseConfigError
 from .validation.cli import add_validate_parser
 
@@ -79,7 +79,7 @@ def _cmd_run(args) -> int:
     return _run_reporting(lambda: run_case(args.case, out=args.out, dx=args.dx, t_end=args.t_end,
                                            overrides=overrides, progress=not args.no_progress,
                                            overwrite=args.overwrite, limits=_limits(args), log=log_line,
-                                           profile=args.profile),
+                                           profile=args.profile, threads=args.threads),
                           bad_input=(RunFolderError, SewerNetworkError))
 
 
@@ -89,7 +89,7 @@ def _cmd_resume(args) -> int:
 
     return _run_reporting(lambda: resume_run(args.run_dir, t_end=args.t_end, progress=not args.no_progress,
                                              limits=_limits(args), log=log_line, profile=args.profile,
-                                             backend=args.backend),
+                                             backend=args.backend, threads=args.threads),
                           bad_input=(ValueError, SewerNetworkError))
 
 
@@ -190,13 +190,18 @@ def _cmd_bench(args) -> int:
     overrides = [f"physics.density_diffusion=\"{args.density_diffusion}\""] if args.density_diffusion else []
     overrides += args.set or []
     if args.scaling:
-        from .bench import run_scaling, write_scaling
+        from .bench import run_scaling, scaling_spread, write_scaling
 
         rows = run_scaling(overrides=overrides, pair_loop=args.pair_loop, dim=args.dim, backend=args.backend,
-                           precision=args.precision, reuse_neighbours=not args.walk_neighbours)
+                           precision=args.precision, reuse_neighbours=not args.walk_neighbours,
+                           repeats=args.scaling_repeats)
         for r in rows:
+            rounds = "" if len(r["rounds_particle_steps_per_s"]) == 1 else (
+                "  rounds " + " ".join(f"{x / 1e6:.3f}" for x in r["rounds_particle_steps_per_s"]))
             print(f"{r['particles']:>9d} particles  {r['steps']:>4d} steps  {r['wall_per_step_s'] * 1e3:9.2f} ms/step  "
-                  f"{r['particle_steps_per_s'] / 1e6:6.3f} M particle-steps/s  {r['memory_per_particle_bytes']:.0f} B/particle")
+                  f"{r['particle_steps_per_s'] / 1e6:6.3f} M particle-steps/s  {r['memory_per_particle_bytes']:.0f} B/particle"
+                  + rounds)
+        print(f"highest over lowest rate: {1.0 + scaling_spread(rows):.3f}")
         write_scaling(rows, args.scaling_csv, args.scaling_png)
         print(f"scaling written to {args.scaling_csv} and {args.scaling_png}")
         if args.json:
@@ -207,7 +212,8 @@ def _cmd_bench(args) -> int:
         print(f"error: --particles {args.particles}: the bench takes {lo} to {hi:,} particles", file=sys.stderr)
         return EXIT_BAD_INPUT
     result = run_bench(args.particles, args.steps, overrides=overrides, pair_loop=args.pair_loop, dim=args.dim,
-                       backend=args.backend, precision=args.precision, reuse_neighbours=not args.walk_neighbours)
+                       backend=args.backend, precision=args.precision, reuse_neighbours=not args.walk_neighbours,
+                       threads=args.threads)
     print(f"case                   {result['case']}")
     print(f"particles              {result['particles']}")
     print(f"steps                  {result['steps']}")
@@ -222,6 +228,9 @@ def _cmd_bench(args) -> int:
     if result["backend"] == "cuda":
         print(f"precision              {result['precision']}")
     print(f"threads                {result['threads']}")
+    if "threads_tuning" in result:
+        at = result["threads_tuning"]["steps_at"]
+        print("threads tuned          steps on " + ", ".join(f"{k}: {v}" for k, v in at.items()))
     print(f"density diffusion      {result['density_diffusion']}")
     reuse = (f" (second evaluation from the first's neighbours in {100 * result['neighbour_reuse']:.0f} % of the steps)"
              if result["backend"] == "cpu" and result["pair_loop"] == "symmetric" else "")
@@ -266,6 +275,10 @@ def build_parser() -> argparse.ArgumentParser:
                         "refused if one is where a product goes)")
     r.add_argument("--profile", action="store_true",
                    help="time every phase of the step and print the table at the end (also in summary.json)")
+    r.add_argument("--threads", type=thread_count, default="auto", metavar="auto|N",
+                   help="CPU threads: auto (default) times the steps on every thread and on fewer from time to time and "
+                   "runs on the fastest (fewer win beside another busy program; the results are the same), or a "
+                   "fixed count up to NUMBA_NUM_THREADS")
     _add_budget_flags(r)
     r.set_defaults(func=_cmd_run)
 
@@ -276,6 +289,10 @@ def build_parser() -> argparse.ArgumentParser:
     rs.add_argument("--backend", choices=("cpu", "cuda"), help="run the rest on this backend instead of the run's own")
     rs.add_argument("--profile", action="store_true",
                     help="time every phase of the step and print the table at the end (also in summary.json)")
+    rs.add_argument("--threads", type=thread_count, default="auto", metavar="auto|N",
+                    help="CPU threads: auto (default) times the steps on every thread and on fewer from time to time and "
+                    "runs on the fastest (fewer win beside another busy program; the results are the same), or a "
+                    "fixed count up to NUMBA_NUM_THREADS")
     _add_budget_flags(rs)
     rs.set_defaults(func=_cmd_resume)
 
@@ -320,9 +337,15 @@ def build_parser() -> argparse.ArgumentParser:
                    help="cpu (default) or cuda: the whole step on an NVIDIA GPU (the device is named in the output)")
     b.add_argument("--precision", choices=("float64", "float32"), default="float64",
                    help="the CUDA backend's particle arrays (default float64)")
+    b.add_argument("--threads", type=thread_count, default=None, metavar="auto|N",
+                   help="CPU threads of the timed steps: a fixed count up to NUMBA_NUM_THREADS (default: all), or "
+                   "auto, tuned as in 'floodsph run' (the bench of --scaling always uses all)")
     b.add_argument("--json", type=output_file, help="also write the results to this JSON file")
     b.add_argument("--scaling", action="store_true",
                    help="run 1e4, 3e4, 1e5, 3e5 and 1e6 particles and write a CSV and a log-log PNG")
+    b.add_argument("--scaling-repeats", type=positive_int, default=3, metavar="R",
+                   help="rounds of --scaling, the sizes one after the other in each; each size's median round "
+                   "is reported (default 3)")
     b.add_argument("--scaling-csv", type=output_file, default="bench_scaling.csv",
                    help="CSV of --scaling (default bench_scaling.csv)")
     b.add_argument("--scaling-png", type=output_file, default="bench_scaling.png",

@@ -36,6 +36,7 @@ from .particles import KIND_FLUID, KIND_WALL
 from .profiling import format_profile
 from .progress import ProgressBar
 from .simulation import Simulation, SimulationInterrupted, SimulationUnstable
+from .threads import check_thread_count
 
 #: folder of the diagnostic frames an unstable run leaves (outside the frame series)
 DIAGNOSTICS_DIR = "diagnostics"
@@ -67,9 +68,12 @@ def frame_attrs(case: Case) -> dict:
 
 def run_case(source, out: Path | None = None, dx: float | None = None, t_end: float | None = None,
              overrides=(), progress: bool = True, log=print, overwrite: bool = False,
-             limits: BudgetLimits | None = None, profile: bool = False) -> tuple[dict, Path]:
+             limits: BudgetLimits | None = None, profile: bool = False,
+             threads: int | str = "auto") -> tuple[dict, Path]:
     """Validate, budget, build and run a case; returns (summary, run_dir).
     ``profile``: time every phase of the step (summary["profile"], printed through ``log``).
+    ``threads``: "auto" (default: the count that steps fastest, from time to time, floodsph.threads) or
+    a fixed count (Simulation).
 
     Raises :class:`floodsph.config.errors.CaseConfigError` before any compute for bad input (its
     subclass :class:`floodsph.budget.BudgetExceeded` for a run over ``limits``, default
@@ -79,6 +83,8 @@ def run_case(source, out: Path | None = None, dx: float | None = None, t_end: fl
     (after writing the summary and keeping every frame) if the run fails. The case is built
     before the folder's earlier run is deleted.
     """
+    if threads != "auto":
+        check_thread_count(threads)  # before any compute
     cfg = load_case_config(source, overrides=overrides, dx=dx, t_end=t_end)
     enforce_budget(cfg, limits, log)
     _check_coupling(cfg)
@@ -95,7 +101,7 @@ def run_case(source, out: Path | None = None, dx: float | None = None, t_end: fl
         saved.coupling.swmm = network_copy.name
     manifest.write_text(run_dir / CONFIG_NAME, config_to_toml(saved))
     log(f"floodsph: case '{cfg.case.name}' → {run_dir}")
-    return _run(case, run_dir, progress, log, manifest=manifest, profile=profile)
+    return _run(case, run_dir, progress, log, manifest=manifest, profile=profile, threads=threads)
 
 
 def _check_coupling(cfg) -> None:
@@ -112,7 +118,7 @@ def _check_coupling(cfg) -> None:
 
 def resume_run(run_dir: Path, t_end: float | None = None, progress: bool = True, log=print,
                limits: BudgetLimits | None = None, profile: bool = False,
-               backend: str | None = None) -> tuple[dict, Path]:
+               backend: str | None = None, threads: int | str = "auto") -> tuple[dict, Path]:
     """Continue the run in ``run_dir`` from its last complete frame, to its ``t_end`` or a later one.
 
     The case is the run's own ``config.toml``; the particle state is the frame's (everything the
@@ -125,10 +131,12 @@ def resume_run(run_dir: Path, t_end: float | None = None, progress: bool = True,
     with a log line naming them, and rewritten by the resumed run. A folder without a manifest
     (an older floodsph) is resumed without one; with one, the manifest is kept up to date.
     ``backend`` ("cpu" | "cuda"): run the rest there instead of the run's own physics.backend (both
-    backends step the same state, so a run may change device at a frame).
+    backends step the same state, so a run may change device at a frame). ``threads`` as for :func:`run_case`.
     Raises ValueError (:class:`RunFolderError` for the folder) if there is nothing to resume and
     :class:`floodsph.budget.BudgetExceeded` if the whole run exceeds ``limits``.
     """
+    if threads != "auto":
+        check_thread_count(threads)
     run_dir = Path(run_dir)
     config_path = run_dir / CONFIG_NAME
     if not config_path.is_file():
@@ -163,7 +171,8 @@ def resume_run(run_dir: Path, t_end: float | None = None, progress: bool = True,
         with recorded(manifest, config_path):
             atomic_write_text(config_path, config_to_toml(cfg))
     log(f"floodsph: resuming case '{cfg.case.name}' in {run_dir} from frame {index} at t = {time:.6g} s")
-    return _run(case, run_dir, progress, log, resume=(index, time, balance), manifest=manifest, profile=profile)
+    return _run(case, run_dir, progress, log, resume=(index, time, balance), manifest=manifest, profile=profile,
+                threads=threads)
 
 
 def _mass_balance_state(path: Path, time: float, zone_names: list[str], fluid_mass_now: float) -> dict:
@@ -185,7 +194,7 @@ def _mass_balance_state(path: Path, time: float, zone_names: list[str], fluid_ma
 
 
 def _run(case: Case, run_dir: Path, progress: bool, log, resume=None, manifest=None,
-         profile: bool = False) -> tuple[dict, Path]:
+         profile: bool = False, threads: int | str = "auto") -> tuple[dict, Path]:
     """Attach the outputs (frames, gauges, mass balance), step to t_end, write summary.json;
     every file is listed in ``manifest`` (a :class:`RunManifest`, None for a folder without one)."""
     cfg = case.config
@@ -226,7 +235,7 @@ def _run(case: Case, run_dir: Path, progress: bool, log, resume=None, manifest=N
         coupler = SewerCoupler(case, run_dir, replay=replay, log=log)
         callbacks.append(lambda index, time, particles: write_exchange_csv(run_dir, coupler.rows))
     sim = Simulation(case, on_frame=callbacks, progress=bar, log=log, profile=profile, coupler=coupler,
-                     backend=cfg.physics.backend, precision=cfg.physics.precision)
+                     backend=cfg.physics.backend, precision=cfg.physics.precision, threads=threads)
     if gauges is not None and cfg.time.gauge_interval is not None:
         sim.on_sample.append(lambda time, particles: gauges.record(time, particles, write=False))
     if resuming:

@@ -19,6 +19,7 @@ from .physics.forces import RateEvaluator
 from .physics.mdbc import SLIP_MODES, MdbcWalls
 from .physics.open_bc import OpenBoundaries
 from .profiling import NULL_TIMER, PhaseTimer
+from .threads import ThreadTuner, check_thread_count
 
 #: cells are this much wider than the support 2h, so the half-step evaluation on the cell list
 #: built at step start still finds every pair (a particle moves ≪ 1 % of h per half step).
@@ -83,11 +84,15 @@ class Simulation:
     back to ``particles`` for the frames, gauges, coupling and at the end). Without a usable device the run
     goes on on the CPU and says why (``backend_note`` in the summary). ``precision``: the CUDA backend's
     particle arrays, "float64" (default) or "float32".
+    ``threads``: None (default) runs on Numba's current thread count; a whole number runs :meth:`run` on
+    that many; "auto" lets a :class:`floodsph.threads.ThreadTuner` pick, from time to time, the count
+    of the current one or fewer that steps fastest (fewer win beside a competing process; the results
+    are the same whatever it picks). The count in force before is restored at the end of :meth:`run`.
     """
 
     def __init__(self, case, on_frame=(), progress=None, log=None, extrapolator=None, pair_loop: str = "symmetric",
                  profile: bool = False, coupler=None, backend: str = "cpu", precision: str = "float64",
-                 reuse_neighbours: bool = True):
+                 reuse_neighbours: bool = True, threads: int | str | None = None):
         self.case = case
         self.log = log or (lambda message: None)
         self.constants = case.constants
@@ -97,6 +102,15 @@ class Simulation:
         self.cell_list = CellList(self.grid, self.particles.capacity)
         self.scratch = ParticleSet.empty(self.particles.dim, self.particles.capacity)
         self.rates = RateEvaluator(c, pair_loop=pair_loop, reuse_neighbours=reuse_neighbours)
+        self.thread_tuner = None
+        self._threads_given = numba.get_num_threads()  # restored at the end of run()
+        self._threads_fixed = None
+        if threads == "auto":
+            if self._threads_given > 1:
+                self.thread_tuner = ThreadTuner(self._threads_given, numba.set_num_threads)
+                self.rates.chunk_threads = self._threads_given
+        elif threads is not None:
+            self._threads_fixed = check_thread_count(threads)
         walls = case.config.walls
         self.mdbc = None
         if walls.condition == "mdbc":
@@ -314,6 +328,9 @@ class Simulation:
         s.output_time_s = 0.0  # count only output written inside the time loop
         loop_start = _time.perf_counter()
         timer = self.timer
+        tuner = self.thread_tuner if self.device is None else None
+        if self._threads_fixed is not None:
+            numba.set_num_threads(self._threads_fixed)
         try:
             while not self.schedule.done:
                 t_next = self.schedule.next_time()
@@ -347,6 +364,8 @@ class Simulation:
                                               "count": problem.count, "problem": problem.problem,
                                               "examples": problem.examples}
                     raise SimulationUnstable(problem)
+                if tuner is not None:
+                    tuner.record(_time.perf_counter() - t_step, n)
                 self.time = t_new
                 s.t_reached_s = t_new
                 if coupler is not None and coupler.reached(t_new):
@@ -370,6 +389,7 @@ class Simulation:
                     self._stop_here()
             s.status = "completed"
         finally:
+            numba.set_num_threads(self._threads_given)
             self.pull()
             loop_end = _time.perf_counter()
             s.loop_time_s = loop_end - loop_start
@@ -423,7 +443,9 @@ class Simulation:
             "first_step_s": s.first_step_s,
             "output_time_s": s.output_time_s,
             "particle_steps_per_s": steady_steps / compute_s if s.steps > 1 else 0.0,
-            "threads": numba.get_num_threads(),
+            "threads": self._threads_fixed or self._threads_given,
+            **({"threads_tuning": self.thread_tuner.report()}
+               if self.thread_tuner is not None and self.device is None else {}),
             "backend": self.backend,
             **({"backend_note": self.backend_note} if self.backend_note else {}),
             "dt_min_s": s.dt_min_s if s.steps else 0.0,

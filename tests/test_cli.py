@@ -331,3 +331,30 @@ def test_unstable_run_exits_3_and_keeps_frames(tmp_path):
     for g in load_case_config(run_dir / "config.toml").gauge:  # gauges recorded up to the failure
         rows = (run_dir / "gauges" / f"{g.name}.csv").read_text().splitlines()[2:]
         assert len(rows) == len(frames)
+
+
+def test_bench_scaling_reports_each_size_as_the_median_of_rounds_of_the_same_steps(tmp_path, capsys):
+    """Every round of a size times the same steps of the same case (the same simulated time as one
+    bench of that size), and its row is the median round, with all rounds and their spread."""
+    from floodsph.bench import run_bench, run_scaling, write_scaling
+
+    rows = run_scaling(sizes=(2000, 4000), particle_steps=4e4, repeats=3)
+    assert [r["steps"] for r in rows] == [20, 10]
+    for size, r in zip((2000, 4000), rows):
+        rates = r["rounds_particle_steps_per_s"]
+        assert len(rates) == 3
+        assert r["particle_steps_per_s"] == sorted(rates)[1]
+        assert r["round_spread"] == pytest.approx(max(rates) / min(rates) - 1.0)
+        assert r["wall_per_step_s"] == pytest.approx(r["wall_time_s"] / r["steps"])
+        single = run_bench(size, r["steps"])
+        assert single["particles"] == r["particles"] and single["dx_m"] == r["dx_m"]
+        assert single["simulated_time_s"] == r["simulated_time_s"]
+    csv, png = tmp_path / "s.csv", tmp_path / "s.png"
+    write_scaling(rows, csv, png)
+    header, *lines = [line for line in csv.read_text().splitlines() if not line.startswith("#")]
+    cols = header.split(",")
+    assert len(lines) == 2 and {"rounds", "round_spread", "lowest_round_particle_steps_per_s"} <= set(cols)
+    assert [int(line.split(",")[cols.index("rounds")]) for line in lines] == [3, 3]
+    assert png.stat().st_size > 0
+    with pytest.raises(ValueError, match="repeats"):
+        run_scaling(sizes=(2000,), repeats=0)

@@ -80,6 +80,10 @@ class RateEvaluator:
         if chunks is not None and chunks < 1:
             raise ValueError(f"chunks must be at least 1, got {chunks}")
         self.chunks = chunks
+        #: the thread count the chunks are planned for (None: the threads of each evaluation); a run whose
+        #: thread count changes (floodsph.threads.ThreadTuner) plans for its largest, so that its sums do
+        #: not depend on the count
+        self.chunk_threads: int | None = None
         self._partial = np.zeros((0, 0))
         #: the symmetric loop's chunk table (rhs_symmetric.chunk_windows), filled by :meth:`fill_chunk_table`
         self.chunk_table = np.zeros((0, 3), dtype=np.int64)
@@ -146,7 +150,7 @@ class RateEvaluator:
                 particle_rates(state, n, cells, self.pair_constants, self.gravity, out)
                 return
             threads = numba.get_num_threads()
-            rows = self.fill_chunk_table(n, threads, cell_list)
+            rows = self.fill_chunk_table(n, self.chunk_threads or threads, cell_list)
             if self._partial.shape[0] < rows or self._partial.shape[1] != c.dim + 3:
                 # one row per particle slot, or the windows with headroom (n grows with inflow)
                 size = particles.capacity if rows <= particles.capacity else rows + rows // 4
