@@ -390,7 +390,7 @@ def _execute(spec, spec_toml, todo, out, rows, workers, scheduler, progress, log
         cores = os.cpu_count() or 1
         n = workers if workers is not None else max(1, cores // spec.threads_per_run)
         n = max(1, min(int(n), len(todo)))
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
                                env={"NUMBA_NUM_THREADS": str(spec.threads_per_run)}, silence_logs=40)
         client = Client(cluster)
     else:

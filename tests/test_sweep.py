@@ -186,7 +186,7 @@ def test_a_sweep_submitted_to_a_running_scheduler_runs_on_its_workers(tmp_path):
 
     from distributed import Client, LocalCluster
 
-    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None,
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=":0",
                       env={"NUMBA_NUM_THREADS": "1"}, silence_logs=40) as cluster:
         with Client(cluster) as client:
             worker_pids = set(client.run(os.getpid).values())
