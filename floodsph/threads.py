@@ -66,11 +66,13 @@ class ThreadTuner:
     On an idle machine every thread helps, but beside a competing process of equal priority a small
     case runs faster on fewer threads than cores: each parallel region ends at a barrier, and waits
     for whichever of its threads the scheduler took off its core (docs/performance.md, "Threads under
-    a competing load"). The tuner probes: each of :func:`thread_candidates` runs the steps of
-    ``probe_s`` seconds of wall time (at least ``probe_steps``), and the fastest per particle-step
-    then runs until the next probe, ``interval_s`` later — or sooner, when its steps slow down by
-    more than ``slowdown`` against what its probe measured (a competitor has started). The first
-    probe comes after the first step (which compiles).
+    a competing load"). The tuner probes: each count of the probe runs the steps of ``probe_s``
+    seconds of wall time (at least ``probe_steps``), and the fastest per particle-step then runs until
+    the next probe, ``interval_s`` later — or sooner, when its steps slow down by more than
+    ``slowdown`` against what its probe measured (a competitor has started). The first probe comes
+    after the first step (which compiles) and tries every count of :func:`thread_candidates`; a later
+    one tries the count picked and its neighbours in that list, so that a machine of many cores does
+    not spend every probe on one thread; when that moves the pick, the next probe follows at once.
 
     The tuner changes only how many threads work (``set_threads``, numba.set_num_threads), never
     how the work is split: the caller plans its chunks for ``max_threads`` (RateEvaluator.chunk_threads),
