@@ -5,6 +5,7 @@ on the counts it picks."""
 from __future__ import annotations
 
 import argparse
+import json
 
 import numba
 import numpy as np
@@ -17,6 +18,8 @@ from floodsph.case.build import build_case
 from floodsph.config.load import load_case_config
 from floodsph.simulation import Simulation
 from floodsph.threads import ThreadTuner, check_thread_count, thread_candidates
+
+from cli_runner import run_cli
 
 
 class FakeMachine:
@@ -162,3 +165,30 @@ def test_when_a_probe_moves_the_pick_the_next_follows_at_once():
     tuner._wait_s = 0.0  # the interval has passed
     machine.run(tuner, 400)
     assert tuner.threads() == 16 and 3 <= len(tuner.probes) <= 8
+
+
+@pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs a Numba pool of two threads or more")
+@pytest.mark.parametrize("threads", ["auto", "1"])
+def test_floodsph_run_threads_option_reaches_the_summary_and_leaves_the_count_as_it_was(tmp_path, threads):
+    before = numba.get_num_threads()
+    numba.set_num_threads(2)
+    try:
+        code, _, err = run_cli(["run", "hydrostatic", "--t-end", "0.01", "--dx", "0.02", "--no-progress",
+                                "--threads", threads, "--out", str(tmp_path / "run")])
+        assert code == 0, err
+        assert numba.get_num_threads() == 2
+    finally:
+        numba.set_num_threads(before)
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    if threads == "auto":
+        assert summary["threads"] == 2 and summary["threads_tuning"]["candidates"] == [2, 1]
+        assert sum(summary["threads_tuning"]["steps_at"].values()) == summary["steps"]
+    else:
+        assert summary["threads"] == 1 and "threads_tuning" not in summary
+
+
+def test_floodsph_run_refuses_a_thread_count_beyond_the_pool_before_any_compute(tmp_path):
+    code, _, err = run_cli(["run", "hydrostatic", "--threads", str(numba.config.NUMBA_NUM_THREADS + 1),
+                            "--out", str(tmp_path / "run")])
+    assert code == 2 and "--threads" in err and "NUMBA_NUM_THREADS" in err
+    assert not (tmp_path / "run").exists()
