@@ -55,13 +55,10 @@ def run_bench(particles: int = 20000, steps: int = 200, overrides=(), pair_loop:
     run, the JIT warm-up step counting as its first).
     """
     case = scaled_case(particles, overrides, dim, dx)
-    threads_given = numba.get_num_threads()
     sim = Simulation(case, pair_loop=pair_loop, backend=backend, precision=precision,
                      reuse_neighbours=reuse_neighbours, threads=threads)
     tuner = sim.thread_tuner if sim.backend == "cpu" else None
-    if isinstance(threads, int):
-        numba.set_num_threads(threads)
-    try:
+    with sim.threads_in_force():
         sim.prepare()
         t0 = time.perf_counter()
         _step(sim)  # JIT compile or cache load
@@ -82,8 +79,6 @@ def run_bench(particles: int = 20000, steps: int = 200, overrides=(), pair_loop:
                 tuner.record(time.perf_counter() - t_step, n)
         wall = time.perf_counter() - t0
         bench_threads = numba.get_num_threads() if tuner is None else tuner.max_threads
-    finally:
-        numba.set_num_threads(threads_given)
     sim.pull()
     pss = particle_steps / wall
     return {

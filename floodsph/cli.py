@@ -253,6 +253,12 @@ def installed_version() -> str:
         return __version__
 
 
+#: the help of the --threads of 'run' and 'resume'
+THREADS_HELP = ("CPU threads: auto (default) times the steps on every thread and on fewer from time to time and runs "
+                "on the fastest (fewer win beside another busy program; the results are the same), or a fixed count "
+                "up to NUMBA_NUM_THREADS")
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="floodsph", description="Weakly compressible SPH for urban flooding.")
     p.add_argument("--version", action="version", version=f"floodsph {installed_version()}")
@@ -276,9 +282,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--profile", action="store_true",
                    help="time every phase of the step and print the table at the end (also in summary.json)")
     r.add_argument("--threads", type=thread_count, default="auto", metavar="auto|N",
-                   help="CPU threads: auto (default) times the steps on every thread and on fewer from time to time and "
-                   "runs on the fastest (fewer win beside another busy program; the results are the same), or a "
-                   "fixed count up to NUMBA_NUM_THREADS")
+                   help=THREADS_HELP)
     _add_budget_flags(r)
     r.set_defaults(func=_cmd_run)
 
@@ -290,9 +294,7 @@ def build_parser() -> argparse.ArgumentParser:
     rs.add_argument("--profile", action="store_true",
                     help="time every phase of the step and print the table at the end (also in summary.json)")
     rs.add_argument("--threads", type=thread_count, default="auto", metavar="auto|N",
-                    help="CPU threads: auto (default) times the steps on every thread and on fewer from time to time and "
-                    "runs on the fastest (fewer win beside another busy program; the results are the same), or a "
-                    "fixed count up to NUMBA_NUM_THREADS")
+                    help=THREADS_HELP)
     _add_budget_flags(rs)
     rs.set_defaults(func=_cmd_resume)
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import math
 import time as _time
 from dataclasses import dataclass, field
@@ -262,6 +263,17 @@ class Simulation:
         self._last_frame_time = self.time
         self.stats.output_time_s += _time.perf_counter() - t0
 
+    @contextlib.contextmanager
+    def threads_in_force(self):
+        """The run's thread count while the block runs (``threads`` = N: N; "auto": the tuner's, which it
+        changes), and the count given before it afterwards."""
+        if self._threads_fixed is not None:
+            numba.set_num_threads(self._threads_fixed)
+        try:
+            yield
+        finally:
+            numba.set_num_threads(self._threads_given)
+
     def step(self, dt_cap: float) -> float:
         """Advance one step of at most ``dt_cap`` s; returns the step taken.
 
@@ -329,73 +341,71 @@ class Simulation:
         loop_start = _time.perf_counter()
         timer = self.timer
         tuner = self.thread_tuner if self.device is None else None
-        if self._threads_fixed is not None:
-            numba.set_num_threads(self._threads_fixed)
-        try:
-            while not self.schedule.done:
-                t_next = self.schedule.next_time()
-                if coupler is not None:
-                    t_next = min(t_next, coupler.next_time())
-                t_step = _time.perf_counter()
-                n = self.n_live
-                dt = self.step(t_next - self.time)
-                t_new = self.time + dt
-                if t_next - t_new <= self.schedule.tol * max(1.0, t_next):
-                    t_new = t_next
-                s.steps += 1
-                if s.steps == 1:
-                    s.first_step_s = _time.perf_counter() - t_step
-                    s.first_step_particles = n
-                s.particle_steps += n
-                s.particles_max = max(s.particles_max, n)
-                s.dt_min_s = min(s.dt_min_s, dt)
-                s.dt_max_s = max(s.dt_max_s, dt)
-                with timer.phase("health"):
-                    problem = self._check_health(t_new, s.steps)
-                if self.remove_leavers:
-                    n_out, n_rho, mass = self.health.removed
-                    self.particles_left_domain += n_out
-                    self.particles_density_out += n_rho
-                    self.mass_removed_kg += mass
-                if problem is not None:
-                    s.status = "unstable"
-                    s.message = str(problem)
-                    s.extra["instability"] = {"time_s": problem.time, "step": problem.step,
-                                              "count": problem.count, "problem": problem.problem,
-                                              "examples": problem.examples}
-                    raise SimulationUnstable(problem)
-                if tuner is not None:
-                    tuner.record(_time.perf_counter() - t_step, n)
-                self.time = t_new
-                s.t_reached_s = t_new
-                if coupler is not None and coupler.reached(t_new):
-                    with timer.phase("coupling"):
-                        self.pull()
-                        coupler.sync(self)
-                if self._sample_due():
-                    with timer.phase("output"):
-                        self._sample()
-                if self.schedule.reached(t_new):
-                    with timer.phase("output"):
-                        self._emit_frame()
+        with self.threads_in_force():
+            try:
+                while not self.schedule.done:
+                    t_next = self.schedule.next_time()
+                    if coupler is not None:
+                        t_next = min(t_next, coupler.next_time())
+                    t_step = _time.perf_counter()
+                    n = self.n_live
+                    dt = self.step(t_next - self.time)
+                    t_new = self.time + dt
+                    if t_next - t_new <= self.schedule.tol * max(1.0, t_next):
+                        t_new = t_next
+                    s.steps += 1
+                    if s.steps == 1:
+                        s.first_step_s = _time.perf_counter() - t_step
+                        s.first_step_particles = n
+                    s.particle_steps += n
+                    s.particles_max = max(s.particles_max, n)
+                    s.dt_min_s = min(s.dt_min_s, dt)
+                    s.dt_max_s = max(s.dt_max_s, dt)
+                    with timer.phase("health"):
+                        problem = self._check_health(t_new, s.steps)
+                    if self.remove_leavers:
+                        n_out, n_rho, mass = self.health.removed
+                        self.particles_left_domain += n_out
+                        self.particles_density_out += n_rho
+                        self.mass_removed_kg += mass
+                    if problem is not None:
+                        s.status = "unstable"
+                        s.message = str(problem)
+                        s.extra["instability"] = {"time_s": problem.time, "step": problem.step,
+                                                  "count": problem.count, "problem": problem.problem,
+                                                  "examples": problem.examples}
+                        raise SimulationUnstable(problem)
+                    if tuner is not None:
+                        tuner.record(_time.perf_counter() - t_step, n)
+                    self.time = t_new
+                    s.t_reached_s = t_new
+                    if coupler is not None and coupler.reached(t_new):
+                        with timer.phase("coupling"):
+                            self.pull()
+                            coupler.sync(self)
+                    if self._sample_due():
+                        with timer.phase("output"):
+                            self._sample()
+                    if self.schedule.reached(t_new):
+                        with timer.phase("output"):
+                            self._emit_frame()
+                    if self.progress is not None:
+                        with timer.phase("progress"):
+                            self.progress.update(dt, self.time, s.steps)
+                    if s.steps == 1:  # the profile leaves out the first step: it carries the JIT compile / cache load
+                        self.timer.reset()
+                        self._profile_t0 = _time.perf_counter()
+                    if (self.stop_reason is not None and not self.schedule.done
+                            and (coupler is None or coupler.at_sync(self.time))):
+                        self._stop_here()
+                s.status = "completed"
+            finally:
+                self.pull()
+                loop_end = _time.perf_counter()
+                s.loop_time_s = loop_end - loop_start
+                self._profile_s = loop_end - self._profile_t0 if self._profile_t0 is not None else 0.0
                 if self.progress is not None:
-                    with timer.phase("progress"):
-                        self.progress.update(dt, self.time, s.steps)
-                if s.steps == 1:  # the profile leaves out the first step: it carries the JIT compile / cache load
-                    self.timer.reset()
-                    self._profile_t0 = _time.perf_counter()
-                if (self.stop_reason is not None and not self.schedule.done
-                        and (coupler is None or coupler.at_sync(self.time))):
-                    self._stop_here()
-            s.status = "completed"
-        finally:
-            numba.set_num_threads(self._threads_given)
-            self.pull()
-            loop_end = _time.perf_counter()
-            s.loop_time_s = loop_end - loop_start
-            self._profile_s = loop_end - self._profile_t0 if self._profile_t0 is not None else 0.0
-            if self.progress is not None:
-                self.progress.close()
+                    self.progress.close()
         return s
 
     def _check_health(self, time: float, step: int):

@@ -78,7 +78,8 @@ class ThreadTuner:
     how the work is split: the caller plans its chunks for ``max_threads`` (RateEvaluator.chunk_threads),
     so a run's results do not depend on the counts picked.
 
-    Use: ``threads()`` before a step, ``record(seconds, particles)`` after it.
+    Use: ``record(seconds, particles)`` after each step; the tuner sets the count through ``set_threads``
+    (``threads()`` says which is in force).
     """
 
     def __init__(self, max_threads: int, set_threads, probe_s: float = 0.2, probe_steps: int = 3,
@@ -118,7 +119,7 @@ class ThreadTuner:
 
     def record(self, seconds: float, particles: int) -> None:
         """Account one step of ``seconds`` wall time over ``particles`` particles, run at :meth:`threads`."""
-        self.steps_at[self.current] = self.steps_at.get(self.current, 0) + 1
+        self.steps_at[self.current] += 1
         if len(self.candidates) == 1:
             return
         if self._skip:
