@@ -10,8 +10,10 @@ It runs ``floodsph validate PROBLEM --dx DX`` once as it is (the baseline), once
 (settings meant to change nothing that matters, e.g. the Courant number in its fourth digit) and once
 per ``--candidate`` (a lever, e.g. a larger Courant number), each as ``--set KEY=VALUE`` into its own
 folder ``OUT/<label>`` with its JSON summary ``OUT/<label>.json``; ``--jobs`` of them at a time, each on
-``--threads`` Numba threads. A member whose JSON summary is already there is read, not run again, so an
-interrupted study resumes; the script never deletes or overwrites anything.
+``--threads`` Numba threads; ``--round-off-threads N`` also runs the baseline on N threads, the same
+run with its sums in another order (a perturbation of round-off size). A member whose JSON summary is
+already there is read, not run again, so an interrupted study resumes; the script never deletes or
+overwrites anything.
 
 It prints a Markdown table: per judged metric, the baseline's error, the perturbations' range and
 their largest change relative to the baseline (the spread: how much the metric moves for nothing),
@@ -42,9 +44,8 @@ def label_of(setting: str | None) -> str:
     return label if label.strip(".") else "_" + label  # never "." or ".." (a folder outside OUT)
 
 
-def run_member(problem: str, dx: float | None, setting: str | None, out: Path, threads: int) -> Path:
+def run_member(problem: str, dx: float | None, label: str, setting: str | None, out: Path, threads: int) -> Path:
     """Run (or find) one member; returns its JSON summary. Raises if the validate run did not write one."""
-    label = label_of(setting)
     summary = out / f"{label}.json"
     if summary.is_file():
         return summary
@@ -113,15 +114,22 @@ def merged_rows(base: dict, members: list[dict]) -> dict[str, str]:
     return labels
 
 
-def table(problem: str, base: dict, perturbed: list[dict], candidates: list[tuple[str, dict]]) -> list[str]:
-    """The Markdown rows of the metric table (see the module docstring)."""
-    head = ["metric [MPE %]", "baseline", "perturbations: range", "spread (largest change)"]
+def table(problem: str, base: dict, perturbed: list[dict], candidates: list[tuple[str, dict]],
+          round_off: list[tuple[str, dict]] = ()) -> list[str]:
+    """The Markdown rows of the metric table (see the module docstring); ``round_off``: (label, metrics) of
+    the baseline on other thread counts, each a column of its own before the perturbations."""
+    head = ["metric [MPE %]", "baseline", *(f"{label} (change)" for label, _ in round_off),
+            "perturbations: range", "spread (largest change)"]
     head += [f"`{label}` (change)" for label, _ in candidates]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    for row, label in merged_rows(base, [*perturbed, *(m for _, m in candidates)]).items():
+    others = [*(m for _, m in round_off), *perturbed, *(m for _, m in candidates)]
+    for row, label in merged_rows(base, others).items():
         base_value = base[row]
         values = [p[row] for p in perturbed if row in p]
         cells = [label, f"{base_value:.3f}"]
+        for _, metrics in round_off:
+            cells.append(f"{metrics[row]:.3f} ({relative_change(metrics[row], base_value):+.2f} %)"
+                         if row in metrics else "–")
         if values:
             spread = max(abs(relative_change(v, base_value)) for v in values)
             cells += [f"{min(values):.3f} – {max(values):.3f}", f"{spread:.2f} %"]
@@ -150,28 +158,38 @@ def main(argv: list[str] | None = None) -> int:
                     help="a lever to compare with the spread (repeatable)")
     ap.add_argument("--jobs", type=int, default=1, help="members run at a time")
     ap.add_argument("--threads", type=int, default=1, help="Numba threads of each member")
+    ap.add_argument("--round-off-threads", type=int, action="append", default=[], metavar="N",
+                    help="also run the baseline on N threads: the same run summed in another order (repeatable)")
     args = ap.parse_args(argv)
     if not args.perturb:
         ap.error("give at least one --perturb: the spread is measured from them")
-    settings = [None, *args.perturb, *args.candidate]
-    if len({label_of(s) for s in settings}) != len(settings):
-        ap.error("two members share a label: give each --perturb/--candidate once")
+    if args.threads in args.round_off_threads or min([args.threads, *args.round_off_threads]) < 1:
+        ap.error("--round-off-threads N: N ≥ 1 and other than --threads")
+    # (label, setting, threads): the baseline, its round-off copies, the perturbations, the candidates
+    members = [("baseline", None, args.threads)]
+    members += [(f"baseline-threads{n}", None, n) for n in args.round_off_threads]
+    members += [(label_of(s), s, args.threads) for s in [*args.perturb, *args.candidate]]
+    if len({label for label, _, _ in members}) != len(members):
+        ap.error("two members share a label: give each --perturb/--candidate/--round-off-threads once")
     args.out.mkdir(parents=True, exist_ok=True)
     with ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
-        summaries = list(pool.map(lambda s: run_member(args.problem, args.dx, s, args.out, args.threads), settings))
+        summaries = list(pool.map(lambda m: run_member(args.problem, args.dx, *m[:2], args.out, m[2]), members))
     metrics = [judged_metrics(s, args.problem) for s in summaries]
-    n_pert = len(args.perturb)
-    base, perturbed, cands = metrics[0], metrics[1:1 + n_pert], metrics[1 + n_pert:]
+    n_round, n_pert = len(args.round_off_threads), len(args.perturb)
+    base = metrics[0]
+    round_off = [(f"{n} threads", m) for n, m in zip(args.round_off_threads, metrics[1:1 + n_round])]
+    perturbed = metrics[1 + n_round:1 + n_round + n_pert]
+    cands = metrics[1 + n_round + n_pert:]
     dx_text = f"--dx {args.dx:g}" if args.dx is not None else "(the case file's Δl)"
     print(f"# `{args.problem}` {dx_text}: the judged metrics against their spread\n")
     print("Perturbations: " + ", ".join(f"`{p}`" for p in args.perturb) + "\n")
-    print("\n".join(table(args.problem, base, perturbed, list(zip(args.candidate, cands)))))
+    print("\n".join(table(args.problem, base, perturbed, list(zip(args.candidate, cands)), round_off)))
     print("\n| member | steps | largest Mach | largest \\|ρ/ρ0 − 1\\| of the fluid at the frames |")
     print("|---|---|---|---|")
-    for setting in settings:
-        label = label_of(setting)
+    for label, setting, threads in members:
         facts = run_facts(args.out / label / args.problem)
-        print(f"| `{setting or 'baseline'}` | {facts['steps']} | {facts['mach_max']:.3f} | "
+        name = setting or ("baseline" if threads == args.threads else f"baseline on {threads} threads")
+        print(f"| `{name}` | {facts['steps']} | {facts['mach_max']:.3f} | "
               f"{100 * facts['density_variation']:.2f} % |")
     return 0
 
