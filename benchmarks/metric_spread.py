@@ -18,7 +18,8 @@ overwrites anything.
 It prints a Markdown table: per judged metric, the baseline's error, the perturbations' range and
 their largest change relative to the baseline (the spread: how much the metric moves for nothing),
 and each candidate's error and change. Then per member the steps to t_end, the largest Mach number
-(summary.json) and the largest |ρ/ρ0 − 1| of the fluid over the output frames. A candidate's change
+(summary.json), and over the output frames the largest |ρ/ρ0 − 1| of the fluid and its largest 99th
+percentile. A candidate's change
 that lies inside the spread cannot be told from the perturbations by this metric.
 """
 
@@ -78,18 +79,22 @@ def judged_metrics(summary: Path, problem: str) -> dict[str, float]:
 
 
 def run_facts(run_dir: Path) -> dict[str, float]:
-    """Steps, largest Mach (summary.json) and largest |ρ/ρ0 − 1| of the fluid over the output frames of one run."""
+    """Steps, largest Mach (summary.json), and over the output frames of one run the largest |ρ/ρ0 − 1| of the
+    fluid (one particle: a splash's impact sets it) and the largest 99th percentile of it (the bulk)."""
     from floodsph.output.reader import frame_times, read_frame
     from floodsph.particles import KIND_FLUID
 
     summary = json.loads((run_dir / "summary.json").read_text(encoding="utf-8"))
-    worst = 0.0
+    worst = bulk = 0.0
     for _, _, path in frame_times(run_dir):
         frame = read_frame(path)
         fluid = frame["kind"] == KIND_FLUID
         if fluid.any():
-            worst = max(worst, float(np.max(np.abs(frame["density"][fluid] / frame["rho0"] - 1.0))))
-    return {"steps": summary["steps"], "mach_max": summary["time_step"]["mach_max"], "density_variation": worst}
+            variation = np.abs(frame["density"][fluid] / frame["rho0"] - 1.0)
+            worst = max(worst, float(variation.max()))
+            bulk = max(bulk, float(np.percentile(variation, 99.0)))
+    return {"steps": summary["steps"], "mach_max": summary["time_step"]["mach_max"], "density_variation": worst,
+            "density_variation_p99": bulk}
 
 
 def relative_change(value: float, base: float) -> float:
@@ -184,13 +189,14 @@ def main(argv: list[str] | None = None) -> int:
     print(f"# `{args.problem}` {dx_text}: the judged metrics against their spread\n")
     print("Perturbations: " + ", ".join(f"`{p}`" for p in args.perturb) + "\n")
     print("\n".join(table(args.problem, base, perturbed, list(zip(args.candidate, cands)), round_off)))
-    print("\n| member | steps | largest Mach | largest \\|ρ/ρ0 − 1\\| of the fluid at the frames |")
-    print("|---|---|---|---|")
+    print("\n| member | steps | largest Mach | largest \\|ρ/ρ0 − 1\\| of the fluid at the frames | "
+          "largest 99th percentile of it |")
+    print("|---|---|---|---|---|")
     for label, setting, threads in members:
         facts = run_facts(args.out / label / args.problem)
         name = setting or ("baseline" if threads == args.threads else f"baseline on {threads} threads")
         print(f"| `{name}` | {facts['steps']} | {facts['mach_max']:.3f} | "
-              f"{100 * facts['density_variation']:.2f} % |")
+              f"{100 * facts['density_variation']:.2f} % | {100 * facts['density_variation_p99']:.2f} % |")
     return 0
 
 
