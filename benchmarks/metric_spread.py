@@ -12,8 +12,9 @@ per ``--candidate`` (a lever, e.g. a larger Courant number), each as ``--set KEY
 folder ``OUT/<label>`` with its JSON summary ``OUT/<label>.json``; ``--jobs`` of them at a time, each on
 ``--threads`` Numba threads; ``--round-off-threads N`` also runs the baseline on N threads, the same
 run with its sums in another order (a perturbation of round-off size). A member whose JSON summary is
-already there is read, not run again, so an interrupted study resumes; the script never deletes or
-overwrites anything.
+already there is read, not run again, so a study can be extended by more members; one that was
+started and did not finish is named with what to remove, for the script never deletes or overwrites
+anything.
 
 It prints a Markdown table: per judged metric, the baseline's error, the perturbations' range and
 their largest change relative to the baseline (the spread: how much the metric moves for nothing),
@@ -58,6 +59,9 @@ def run_member(problem: str, dx: float | None, label: str, setting: str | None, 
         cmd += ["--set", setting]
     env = dict(os.environ, NUMBA_NUM_THREADS=str(threads))
     log = out / f"{label}.log"
+    if log.exists() or (out / label).exists():
+        raise RuntimeError(f"member {label!r} was started before and did not finish (no {summary.name}): "
+                           f"remove {out / label} and {log} to run it again")
     with log.open("x", encoding="utf-8") as fh:
         proc = subprocess.run(cmd, stdout=fh, stderr=subprocess.STDOUT, env=env, check=False)
     # validate exits 1 when a judged metric fails; that is a result, not an error of this study

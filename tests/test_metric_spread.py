@@ -6,6 +6,7 @@ from __future__ import annotations
 import importlib.util
 from pathlib import Path
 
+import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -47,3 +48,16 @@ def test_rows_with_equal_errors_in_every_member_merge_and_others_stay_apart():
     assert labels == {"t = 1 s: a": "t = 1 s: a; a vs swe", "t = 2 s: a": "t = 2 s: a"}
     members[0]["t = 1 s: a vs swe"] = 3.2  # differs in one member: its own row
     assert len(metric_spread.merged_rows(base, members)) == 3
+
+
+def test_member_started_before_without_its_summary_is_refused_and_nothing_is_removed(tmp_path):
+    (tmp_path / "baseline").mkdir()
+    (tmp_path / "baseline" / "frame_00000.h5").write_bytes(b"user data")
+    with pytest.raises(RuntimeError, match="did not finish.*remove"):
+        metric_spread.run_member("dambreak-inflow", 0.05, "baseline", None, tmp_path, 1)
+    assert (tmp_path / "baseline" / "frame_00000.h5").read_bytes() == b"user data"
+
+
+def test_member_whose_summary_exists_is_read_not_run(tmp_path):
+    (tmp_path / "x.json").write_text('{"problems": []}', encoding="utf-8")
+    assert metric_spread.run_member("dambreak-inflow", 0.05, "x", "time.cfl=0.2", tmp_path, 1) == tmp_path / "x.json"
