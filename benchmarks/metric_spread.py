@@ -20,8 +20,8 @@ It prints a Markdown table: per judged metric, the baseline's error, the perturb
 their largest change relative to the baseline (the spread: how much the metric moves for nothing),
 and each candidate's error and change. Then per member the steps to t_end, the largest Mach number
 (summary.json), and over the output frames the largest |ρ/ρ0 − 1| of the fluid and its largest 99th
-percentile. A candidate's change
-that lies inside the spread cannot be told from the perturbations by this metric.
+percentile. A candidate's change that lies inside the spread cannot be told from the perturbations by
+this metric.
 """
 
 from __future__ import annotations
@@ -36,6 +36,7 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
+from walls_study import judged_rows, load  # beside this script: the judged rows of a validate summary
 
 
 def label_of(setting: str | None) -> str:
@@ -71,15 +72,9 @@ def run_member(problem: str, dx: float | None, label: str, setting: str | None, 
 
 
 def judged_metrics(summary: Path, problem: str) -> dict[str, float]:
-    """Row label → error [%] (``mpe_pct``) of the judged metrics of ``problem`` in one summary."""
-    entry = next(p for p in json.loads(summary.read_text(encoding="utf-8"))["problems"] if p["name"] == problem)
-    rows = {}
-    for m in entry["metrics"]:
-        if m.get("tolerance_mpe_pct") is None or m.get("mpe_pct") is None:
-            continue
-        when = f"t = {m['time']:g} s: " if m.get("time") is not None else ""
-        rows[when + m["reference"]] = float(m["mpe_pct"])
-    return rows
+    """Row label → error [%] of the judged metrics of ``problem`` in one summary that have an error
+    (``walls_study.judged_rows``)."""
+    return {row: error for row, error in judged_rows(load(summary)[problem]) if error is not None}
 
 
 def run_facts(run_dir: Path) -> dict[str, float]:
@@ -123,7 +118,7 @@ def merged_rows(base: dict, members: list[dict]) -> dict[str, str]:
     return labels
 
 
-def table(problem: str, base: dict, perturbed: list[dict], candidates: list[tuple[str, dict]],
+def table(base: dict, perturbed: list[dict], candidates: list[tuple[str, dict]],
           round_off: list[tuple[str, dict]] = ()) -> list[str]:
     """The Markdown rows of the metric table (see the module docstring); ``round_off``: (label, metrics) of
     the baseline on other thread counts, each a column of its own before the perturbations."""
@@ -192,7 +187,7 @@ def main(argv: list[str] | None = None) -> int:
     dx_text = f"--dx {args.dx:g}" if args.dx is not None else "(the case file's Δl)"
     print(f"# `{args.problem}` {dx_text}: the judged metrics against their spread\n")
     print("Perturbations: " + ", ".join(f"`{p}`" for p in args.perturb) + "\n")
-    print("\n".join(table(args.problem, base, perturbed, list(zip(args.candidate, cands)), round_off)))
+    print("\n".join(table(base, perturbed, list(zip(args.candidate, cands)), round_off)))
     print("\n| member | steps | largest Mach | largest \\|ρ/ρ0 − 1\\| of the fluid at the frames | "
           "largest 99th percentile of it |")
     print("|---|---|---|---|---|")

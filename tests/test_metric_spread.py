@@ -4,6 +4,7 @@ is no larger than the largest change of the perturbations, and a member's folder
 from __future__ import annotations
 
 import importlib.util
+import sys
 from pathlib import Path
 
 import pytest
@@ -11,6 +12,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "metric_spread.py"
+sys.path.insert(0, str(SCRIPT.parent))  # as when it runs as a script: it imports walls_study beside it
 _spec = importlib.util.spec_from_file_location("metric_spread", SCRIPT)
 metric_spread = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(metric_spread)
@@ -20,7 +22,7 @@ def test_candidate_inside_spread_iff_its_change_is_at_most_the_perturbations_lar
     base = {"t = 1 s: ref": 4.0, "t = 2 s: ref": 8.0}
     perturbed = [{"t = 1 s: ref": 4.4, "t = 2 s: ref": 8.08}, {"t = 1 s: ref": 3.8, "t = 2 s: ref": 7.96}]
     candidates = [("time.cfl=0.25", {"t = 1 s: ref": 4.2, "t = 2 s: ref": 8.4})]
-    rows = metric_spread.table("p", base, perturbed, candidates)
+    rows = metric_spread.table(base, perturbed, candidates)
     one_s = next(r for r in rows if r.startswith("| t = 1 s"))
     two_s = next(r for r in rows if r.startswith("| t = 2 s"))
     # 1 s: perturbations move it by up to 10 %, the candidate by 5 % → inside
@@ -30,7 +32,7 @@ def test_candidate_inside_spread_iff_its_change_is_at_most_the_perturbations_lar
 
 
 def test_metric_missing_from_a_candidate_is_shown_as_a_dash_not_a_number():
-    rows = metric_spread.table("p", {"m": 2.0}, [{"m": 2.1}], [("x=1", {})])
+    rows = metric_spread.table({"m": 2.0}, [{"m": 2.1}], [("x=1", {})])
     assert rows[-1].endswith("| – |")
 
 
