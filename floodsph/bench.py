@@ -138,15 +138,19 @@ def run_scaling(sizes=DEFAULT_SCALING, particle_steps: float = 2e7, overrides=()
         r = dict(sorted(rounds, key=lambda x: x["particle_steps_per_s"])[(len(rounds) - 1) // 2])
         r["wall_per_step_s"] = r["wall_time_s"] / r["steps"]
         r["rounds_particle_steps_per_s"] = rates
-        r["round_spread"] = max(rates) / min(rates) - 1.0
+        r["round_spread"] = rate_spread(rates)
         rows.append(r)
     return rows
 
 
+def rate_spread(rates) -> float:
+    """Highest over lowest of some rates, minus 1."""
+    return max(rates) / min(rates) - 1.0
+
+
 def scaling_spread(rows: list[dict]) -> float:
     """Highest over lowest particle-step rate of a scaling run, minus 1: 0.2 is "linear within 20 %"."""
-    rates = [r["particle_steps_per_s"] for r in rows]
-    return max(rates) / min(rates) - 1.0
+    return rate_spread([r["particle_steps_per_s"] for r in rows])
 
 
 def write_scaling(rows: list[dict], csv_path: Path, png_path: Path | None = None) -> None:
