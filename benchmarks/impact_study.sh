@@ -16,10 +16,11 @@ declare -A SETS=(
   [c15]="--set physics.coef_sound=15.0"
   [c10]="--set physics.coef_sound=10.0"
   [delta02]="--set physics.delta=0.2"
-  [mdbc]="--set walls.condition=\"mdbc\""
+  [mdbc]="--set walls.condition=\"mdbc\""                # and its 3D default fallback, "hydrostatic"
+  [mdbc_shepard]="--set walls.condition=\"mdbc\" --set walls.fallback=\"shepard\""  # the fallback before it
 )
 LABELS=("$@")
-[ ${#LABELS[@]} -eq 0 ] && LABELS=(c20 c15 c10 delta02 mdbc)
+[ ${#LABELS[@]} -eq 0 ] && LABELS=(c20 c15 c10 delta02 mdbc mdbc_shepard)
 for label in "${LABELS[@]}"; do
   out="$ROOT/$label"
   if [ ! -f "$out/spheric-test2/summary.json" ]; then

@@ -1,7 +1,8 @@
 """Still water in two 3D tanks with DBC and with mDBC walls (issue 32, item 4; docs/three-d.md, "Wall condition in 3D").
 
     NUMBA_NUM_THREADS=1 python benchmarks/still_water_3d.py [--tanks box round] [--conditions dbc mdbc]
-        [--box-dx 0.025] [--box-t-end 0.5] [--round-dx 0.02] [--round-t-end 1.0]
+        [--box-dx 0.025] [--box-t-end 0.5] [--round-dx 0.02] [--round-t-end 1.0] [--fallback hydrostatic|shepard]
+        [--sample 0.1]
 
 * box: water 0.2 m deep in a 0.4 × 0.2 m box (open top, 0.3 m high), wall factor 1
   (physics.wall_viscosity = 1), α = 0.05, Fourtakas δ-SPH; default dx = 0.025 m, t = 0.5 s;
@@ -121,15 +122,35 @@ def measure(sim: Simulation, tank: str, dx: float) -> dict:
     return out
 
 
-def run(tank: str, condition: str, dx: float, t_end: float, det_min: float | None = None) -> dict:
-    cfg = validate_config((box_tank if tank == "box" else round_tank)(condition, dx, t_end))
-    sim = Simulation(build_case(cfg))
+def head_offset(particles, dx: float) -> tuple[float, float]:
+    """(mean, std) [mm] of the fluid's pressure-head error more than 3 dx under the surface (``measure``'s
+    offset / rest), from the particles' pressure as stored (call after refresh_pressure)."""
+    n = particles.n
+    f = particles.kind[:n] == KIND_FLUID
+    z, press = particles.pos[:n][f, 2], particles.press[:n][f]
+    use = z < DEPTH - 3 * dx
+    head = press[use] / (RHO0 * G) - (DEPTH - z[use])
+    return 1e3 * head.mean(), 1e3 * head.std()
+
+
+def run(tank: str, condition: str, dx: float, t_end: float, det_min: float | None = None,
+        fallback: str | None = None, sample: float | None = None) -> dict:
+    case = (box_tank if tank == "box" else round_tank)(condition, dx, t_end)
+    if fallback is not None and condition == "mdbc":
+        case["walls"]["fallback"] = fallback
+    series = []
+    if sample:
+        case["time"]["output_interval"] = sample
+    cfg = validate_config(case)
+    sim = Simulation(build_case(cfg), on_frame=[lambda i, t, p: series.append((t, *head_offset(p, dx)))])
     if det_min is not None and sim.mdbc is not None:
         sim.mdbc.det_min = det_min
     t0 = time.perf_counter()
     sim.run()
     out = measure(sim, tank, dx)
     out.update(particles=int(sim.particles.n), steps=sim.stats.steps, wall_s=time.perf_counter() - t0)
+    if sample:
+        out["series"] = series
     return out
 
 
@@ -143,6 +164,10 @@ def main(argv=None) -> None:
     ap.add_argument("--round-t-end", type=float, default=1.0)
     ap.add_argument("--det-min", type=float, default=None,
                     help="mDBC walls: the |det Â| threshold of the first-order path (default: MdbcWalls')")
+    ap.add_argument("--sample", type=float, default=None,
+                    help="also print the head offset / rest [mm] every SAMPLE seconds of each run")
+    ap.add_argument("--fallback", choices=["hydrostatic", "shepard"], default=None,
+                    help="mDBC walls: walls.fallback (default: the case file's default)")
     args = ap.parse_args(argv)
     print("command: NUMBA_NUM_THREADS=%s python %s" % (os.environ.get("NUMBA_NUM_THREADS", "(unset)"),
                                                         " ".join(["benchmarks/still_water_3d.py"] + sys.argv[1:])))
@@ -155,13 +180,15 @@ def main(argv=None) -> None:
     for tank in args.tanks:
         dx, t_end = (args.box_dx, args.box_t_end) if tank == "box" else (args.round_dx, args.round_t_end)
         for condition in args.conditions:
-            r = run(tank, condition, dx, t_end, args.det_min)
+            r = run(tank, condition, dx, t_end, args.det_min, args.fallback, args.sample)
             rows.append(f"| {tank} | {condition} | {r['rmse_mm']:.2f} | {r['offset_mm']:.2f} / {r['std_mm']:.2f} | "
                         f"{r['gap_inner_dx']:.2f} / "
                         f"{r['gap_corner_dx']:.2f} | {r['wall_own_mean']:.2f} / {r['wall_own_max']:.2f} | "
                         f"{r['wall_ghost_mean']:.2f} / {r['wall_ghost_max']:.2f} | {r['wall_own_local_max']:.1f} | "
                         f"{r['shepard']} | {r['particles']} | {r['steps']} | {r['wall_s']:.0f} |")
             print(rows[-1], flush=True)
+            for t, off, rest in r.get("series", []):
+                print(f"    {tank} {condition} t = {t:.2f} s: offset {off:.2f} mm, rest {rest:.2f} mm", flush=True)
     print()
     print(head)
     print("|" + "---|" * (head.count("|") - 1))

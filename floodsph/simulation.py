@@ -17,7 +17,7 @@ from .output.schedule import OutputSchedule, SampleStreams
 from .particles import KIND_BUFFER, KIND_FLUID, KIND_WALL, ParticleSet
 from .physics.eos import update_pressure
 from .physics.forces import RateEvaluator
-from .physics.mdbc import SLIP_MODES, MdbcWalls
+from .physics.mdbc import FALLBACKS, SLIP_MODES, MdbcWalls
 from .physics.open_bc import OpenBoundaries
 from .profiling import NULL_TIMER, PhaseTimer
 from .threads import ThreadTuner, check_thread_count
@@ -115,7 +115,8 @@ class Simulation:
         walls = case.config.walls
         self.mdbc = None
         if walls.condition == "mdbc":
-            self.mdbc = MdbcWalls(case.wall_ghosts, self.rates.kern, c.rho0, SLIP_MODES[walls.slip])
+            self.mdbc = MdbcWalls(case.wall_ghosts, self.rates.kern, c.rho0, SLIP_MODES[walls.slip],
+                                  fallback=FALLBACKS[walls.fallback], b_tait=c.B, gamma=c.gamma, gravity=c.gravity)
         self.integrator = SymplecticIntegrator(c, self.rates, wall_continuity=self.mdbc is None)
         self.timer = PhaseTimer() if profile else NULL_TIMER
         self._profile_t0: float | None = None

@@ -34,7 +34,7 @@ from floodsph.config.load import validate_config  # noqa: E402
 from floodsph.cuda.boundaries import DeviceMdbc, DeviceOpenBoundaries  # noqa: E402
 from floodsph.cuda.scan import MAX_CHUNKS, chunking, exclusive_scan, inclusive_scan  # noqa: E402
 from floodsph.particles import FIELD_NAMES, KIND_BUFFER, KIND_FLUID, KIND_WALL  # noqa: E402
-from floodsph.physics.mdbc import SLIP_MODES, MdbcWalls  # noqa: E402
+from floodsph.physics.mdbc import FALLBACKS, SLIP_MODES, MdbcWalls  # noqa: E402
 from floodsph.physics.open_bc import (  # noqa: E402
     EVENT_CIRCULATE,
     EVENT_DELETE,
@@ -157,15 +157,19 @@ def _assert_same(dev, p, names=FIELD_NAMES) -> None:
 
 @pytest.mark.parametrize("name", ["2d-pressure", "3d"])
 @pytest.mark.parametrize("slip", list(SLIP_MODES))
-def test_device_mdbc_sets_the_wall_density_and_velocity_of_the_cpu_pass(name, slip):
+@pytest.mark.parametrize("fallback", list(FALLBACKS))
+def test_device_mdbc_sets_the_wall_density_and_velocity_of_the_cpu_pass(name, slip, fallback):
     sim = _state(name, seed=1)
     p, host = sim.particles, sim.mdbc
-    walls = MdbcWalls(host.ghosts, host.kern, host.rho0, SLIP_MODES[slip], host.det_min, host.n_shepard_min)
+    walls = MdbcWalls(host.ghosts, host.kern, host.rho0, SLIP_MODES[slip], host.det_min, host.n_shepard_min,
+                      fallback=FALLBACKS[fallback], b_tait=host.hydro[0], gamma=host.hydro[1],
+                      gravity=host.hydro[2:2 + host.dim])
     dev, cells = _upload(p), _cells(sim.cell_list)
     device = DeviceMdbc(walls)
     device.apply(dev, cells)
     method = walls.apply(p, sim.cell_list).copy()
     assert np.count_nonzero(method == 2) > 10 and np.count_nonzero(method == 0) > 10  # wet and dry walls
+    assert np.count_nonzero(method == 1) > 0  # and the fallback
     _assert_same(dev, p)
     np.testing.assert_array_equal(device.method_used.copy_to_host()[:p.n], method)
 

@@ -73,7 +73,8 @@ def run_case_config(cfg, out):
 
 
 @pytest.mark.long
-@pytest.mark.parametrize("dim, dx, condition", [(2, 0.01, "mdbc"), (2, 0.01, "dbc"), (3, 0.02, "dbc")])
+@pytest.mark.parametrize("dim, dx, condition", [(2, 0.01, "mdbc"), (2, 0.01, "dbc"), (3, 0.02, "dbc"),
+                                                (3, 0.02, "mdbc")])
 def test_still_water_loads_a_tank_side_with_half_rho_g_h_squared_and_its_bed_with_its_weight(tmp_path, dim, dx,
                                                                                               condition):
     """Still water H = 0.2 m deep: over t ∈ [0.3, 0.6] s the load on the side is ½ ρ g H² (× the width

@@ -293,3 +293,48 @@ def test_in_a_still_3d_tank_every_wall_particle_takes_the_hydrostatic_pressure_w
     assert rel.size > 1000
     assert np.all(method == METHOD_FIRST_ORDER)
     assert rel.max() < 0.05
+
+
+def _fallback_wall_pressures(dim: int, fallback: str):
+    """One mDBC pass on the still, hydrostatic initial state of a tank (2D: the "hydrostatic" case, H = 0.3 m;
+    3D: the 0.4 × 0.2 m box, H = 0.2 m), with ``walls.fallback``. Returns (z_w, p_w, H, ρ0 g, dx) of the wall
+    particles on the zeroth-order fallback (ghost nodes in the free-surface band)."""
+    from floodsph.physics.extrapolation import METHOD_SHEPARD
+
+    if dim == 2:
+        cfg = load_case_config("hydrostatic", dx=0.02, overrides=MDBC + DDT + [f'walls.fallback="{fallback}"'])
+        depth = 0.3
+    else:
+        cfg = _box_tank(0.025, "mdbc", 0.1)
+        cfg.walls.fallback = fallback
+        depth = 0.2
+    sim = Simulation(build_case(cfg))
+    p = sim.particles
+    sim.cell_list.sort(p, sim.scratch)
+    method = sim.mdbc.apply(p, sim.cell_list)
+    sim.refresh_pressure()
+    on_fallback = (p.kind[:p.n] == KIND_WALL) & (method == METHOD_SHEPARD)
+    c = sim.case.constants
+    return (p.pos[:p.n][on_fallback, dim - 1], p.press[:p.n][on_fallback], depth, c.rho0 * 9.81,
+            cfg.particles.dx)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_hydrostatic_fallback_leaves_no_pressure_on_the_walls_above_the_water_line(dim):
+    """Wall particles whose ghost node has too few fluid neighbours or an ill-posed system take the
+    zeroth-order fallback; on a still tank these are the wall particles above the water line (the first-
+    order path covers the surface band below it). The Shepard mean of the fluid about the ghost node gives
+    them the pressure of the water below: they press on the water beside them like a lid, and the still
+    column settles under that load (3D box at t = 1 s: the water along the walls 2.9 mm lower than in the
+    middle, the pressure head 2.4 mm too high; benchmarks/still_water_3d.py). The hydrostatic fallback
+    (Adami, Hu & Adams 2012) carries each neighbour's pressure to the wall particle's own height, which is
+    above the water: its pressure is not positive, and not below minus the fluid's pressure in the
+    support (the floor that keeps a wall from pulling the water)."""
+    z, p, depth, rho_g, dx = _fallback_wall_pressures(dim, "hydrostatic")
+    assert z.size >= 12 and np.all(z > depth)
+    assert np.all(p <= 1e-9)
+    assert np.all(p >= -rho_g * 3 * dx)
+    # the floor: at most the (negative) hydrostatic pressure continued up to the wall particle
+    assert np.all(p >= rho_g * (depth - z) - 1e-2 * rho_g * dx)
+    z_s, p_s, _, _, _ = _fallback_wall_pressures(dim, "shepard")
+    assert np.mean(p_s) > 0.5 * rho_g * dx  # the lid the hydrostatic fallback removes

@@ -543,6 +543,7 @@ class WallPipe(_Wall, _PipeGeometry):
 
 WALL_CONDITIONS = ("dbc", "mdbc")
 WALL_SLIP_MODES = ("zero", "no_slip", "free_slip")
+WALL_FALLBACKS = ("hydrostatic", "shepard")
 
 
 class Walls(_Model):
@@ -559,6 +560,13 @@ class Walls(_Model):
         "zero", description='Velocity of the wall particles under mdbc: "zero" (v = 0 as DBC; default, as '
         'DualSPHysics\' SlipMode "DBC vel=0"), "no_slip" (v = −v_ghost: zero velocity at the wall surface) or '
         '"free_slip" (v = the mirror image of v_ghost: tangential kept, normal reversed); "zero" with dbc.',
+    )
+    fallback: Literal[WALL_FALLBACKS] = Field(  # type: ignore[valid-type]
+        "shepard", description="(Default \"shepard\" in 2D, \"hydrostatic\" in 3D.) Density of an mdbc wall particle whose ghost node has too few fluid neighbours "
+        "or an ill-conditioned first-order system (the free-surface band): \"shepard\", the kernel mean of the "
+        "fluid's density about the ghost node; \"hydrostatic\", the mean of the fluid's pressure each carried "
+        "to the wall particle by the hydrostatic gradient ρ g (Adami, Hu & Adams 2012), so that a wall particle "
+        "beside or above the free surface does not take the pressure of the water below it.",
     )
 
     @model_validator(mode="after")
@@ -1052,6 +1060,10 @@ class CaseConfig(_Model):
         if d != 2 and "condition" not in self.walls.model_fields_set:
             # mDBC runs in 3D too, but the 3D default stays DBC until mDBC is validated there (docs/three-d.md)
             self.walls.condition = "dbc"
+        if d != 2 and "fallback" not in self.walls.model_fields_set:
+            # measured better in both dimensions (docs/three-d.md, "Wall condition in 3D"); 2D keeps the Shepard
+            # fallback its validation report was made with until that is rerun
+            self.walls.fallback = "hydrostatic"
         problems = _problems(self)
         if problems:
             raise CaseConfigError(problems)

@@ -50,7 +50,7 @@ cuda = cuda_module()
 
 @cuda.jit
 def mdbc_walls_2d(pos, vel, rho, mass, kind, ident, n, cell_start, origin, inv_cell, nx, n1, kern, ghost, normal, rho0,
-                  slip, det_min, n_shepard_min, method_used):
+                  hydro, fallback, slip, det_min, n_shepard_min, method_used):
     """ρ and v of every 2D wall particle from its ghost node (:func:`~floodsph.physics.mdbc.mdbc_wall`);
     method_used[p] the method (METHOD_NONE for other particles)."""
     p = cuda.grid(1)
@@ -59,13 +59,13 @@ def mdbc_walls_2d(pos, vel, rho, mass, kind, ident, n, cell_start, origin, inv_c
             method_used[p] = METHOD_NONE
             return
         method_used[p] = mdbc_wall(p, arr(pos), arr(vel), arr(rho), arr(mass), arr(kind), arr(ident), arr(cell_start),
-                                   arr(origin), inv_cell, nx, n1, kern, arr(ghost), arr(normal), rho0, slip, det_min,
-                                   n_shepard_min)
+                                   arr(origin), inv_cell, nx, n1, kern, arr(ghost), arr(normal), rho0, hydro,
+                                   fallback, slip, det_min, n_shepard_min)
 
 
 @cuda.jit
 def mdbc_walls_3d(pos, vel, rho, mass, kind, ident, n, cell_start, origin, inv_cell, nx, n1, n2, kern, ghost, normal,
-                  rho0, slip, det_min, n_shepard_min, method_used):
+                  rho0, hydro, fallback, slip, det_min, n_shepard_min, method_used):
     """The 3D twin of :func:`mdbc_walls_2d` (:func:`~floodsph.physics.mdbc.mdbc_wall_3d`, its 4×4 system in
     local arrays)."""
     p = cuda.grid(1)
@@ -79,7 +79,8 @@ def mdbc_walls_3d(pos, vel, rho, mass, kind, ident, n, cell_start, origin, inv_c
         vg = cuda.local.array(3, float64)
         method_used[p] = mdbc_wall_3d(p, arr(pos), arr(vel), arr(rho), arr(mass), arr(kind), arr(ident),
                                       arr(cell_start), arr(origin), inv_cell, nx, n1, n2, kern, arr(ghost), arr(normal),
-                                      rho0, slip, det_min, n_shepard_min, arr(a), arr(b), arr(xg), arr(vg))
+                                      rho0, hydro, fallback, slip, det_min, n_shepard_min, arr(a), arr(b), arr(xg),
+                                      arr(vg))
 
 
 class DeviceMdbc:
@@ -94,6 +95,8 @@ class DeviceMdbc:
         self.dim = host.dim
         self.kern = tuple(float(k) for k in host.kern)
         self.rho0 = float(host.rho0)
+        self.hydro = tuple(float(k) for k in host.hydro)
+        self.fallback = int(host.fallback)
         self.slip = int(host.slip)
         self.det_min = float(host.det_min)
         self.n_shepard_min = int(host.n_shepard_min)
@@ -110,8 +113,8 @@ class DeviceMdbc:
         if n == 0:
             return
         cell_start, origin, inv_cell, nx, n1, n2 = cells
-        common = (self.kern, self.ghost, self.normal, self.rho0, self.slip, self.det_min, self.n_shepard_min,
-                  self.method_used)
+        common = (self.kern, self.ghost, self.normal, self.rho0, self.hydro, self.fallback, self.slip, self.det_min,
+                  self.n_shepard_min, self.method_used)
         if self.dim == 3:
             mdbc_walls_3d[blocks(n), THREADS](dev.pos, dev.vel, dev.rho, dev.mass, dev.kind, dev.ident, n, cell_start,
                                               origin, float(inv_cell), int(nx), int(n1), int(n2), *common)
@@ -413,7 +416,7 @@ def ptx_signatures(dim: int, float_type=float64) -> dict:
     out = {"fill": (fill, (d1, int64, float64))}
     mdbc = mdbc_walls_3d if dim == 3 else mdbc_walls_2d
     out[mdbc.__name__] = (mdbc, (f2, f2, f1, f1, k1, i1, int64) + cells
-                          + (kern, d2, d2, float64, int64, float64, int64, k1))
+                          + (kern, d2, d2, float64, types.UniTuple(float64, 5), int64, int64, float64, int64, k1))
     out["impose_buffers"] = (impose_buffers, (f2, f2, f1, k1, s1, int64, d2, i1, i1, d1, d1, float64, float64, float64,
                                               float64))
     ext = extrapolate_buffers_3d if dim == 3 else extrapolate_buffers_2d

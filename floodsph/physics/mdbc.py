@@ -20,9 +20,23 @@ and, by the slip mode, its velocity (fixed walls, wall velocity 0):
 * SLIP_FREE_SLIP ("free_slip"): v_w = v_g − 2 (v_g·n) n, the mirror image of v_g: the same
   tangential velocity, the normal one reversed (no relative tangential motion, no drag).
 
-v_g is the first-order value at the ghost node (not Taylor-moved to x_w). Fallbacks as the
-buffer extrapolation: Shepard ρ_g (and v_g) when |det Â| < det_min or fewer than n_shepard_min
-fluid neighbours; with no fluid neighbour at all the wall particle is dry: ρ0 and v = 0.
+v_g is the first-order value at the ghost node (not Taylor-moved to x_w). Fallbacks when |det Â| < det_min
+or fewer than n_shepard_min fluid neighbours (``walls.fallback``): v_g is the Shepard mean; ρ_w is either
+
+* FALLBACK_SHEPARD ("shepard", the 2D default): the Shepard mean ρ_g, as the buffer extrapolation, floored
+  at ρ0; or
+* FALLBACK_HYDROSTATIC ("hydrostatic", the 3D default): the pressure of Adami, Hu & Adams (2012, eq. 27)
+  for a wall at rest, P_w = Σ_j V_j W_gj [P_j + ρ_j g·(x_w − x_j)] / Σ_j V_j W_gj, each fluid neighbour's
+  pressure carried to the wall particle by the hydrostatic gradient, and ρ_w = ρ(P_w); its floor is the
+  density whose pressure is −P(ρ̄_g) (ρ̄_g the Shepard mean), not ρ0 (:func:`no_pull_density`).
+
+Why: these are the wall particles beside and above the free surface. The Shepard mean gives one above the
+water line the pressure of the water below it (its support reaches down into the water, none of it up),
+and the ρ0 floor a pressure of 0 where the hydrostatic field continued up to it is negative: either way it
+presses on the fluid beside it through the symmetric pressure term (P_a/ρ_a² + P_w/ρ_w²), a lid. Measured
+in a still 3D box (benchmarks/still_water_3d.py): the water along the walls settled 2.9 mm (0.12 dx) below
+the middle and the pressure head 2.4 mm too high at t = 1 s (docs/three-d.md, "Wall condition in 3D").
+With no fluid neighbour at all the wall particle is dry: ρ0 and v = 0.
 In 3D the system is the 4×4 one of the 3D buffer extrapolation (``corrected_system_3d``, solved with its
 fallbacks by ``solve_corrected_3d``).
 
@@ -52,7 +66,9 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit, prange
 
-from ..particles import KIND_WALL
+from ..nnps.cell_list import row_particles, stencil_2d, stencil_3d
+from ..particles import KIND_FLUID, KIND_WALL
+from .eos import tait_density, tait_pressure
 from .extrapolation import (
     DEFAULT_DET_MIN,
     DEFAULT_N_SHEPARD_MIN,
@@ -66,6 +82,7 @@ from .extrapolation import (
     corrected_system_3d,
     solve_corrected_3d,
 )
+from .kernels import wendland_w
 
 #: |det Â| threshold of the first-order path of the 3D walls (module docstring; 2D: DEFAULT_DET_MIN)
 DEFAULT_DET_MIN_3D = 1e-3
@@ -74,6 +91,11 @@ SLIP_ZERO = 0
 SLIP_NO_SLIP = 1
 SLIP_FREE_SLIP = 2
 SLIP_MODES = {"zero": SLIP_ZERO, "no_slip": SLIP_NO_SLIP, "free_slip": SLIP_FREE_SLIP}
+
+FALLBACK_SHEPARD = 0
+FALLBACK_HYDROSTATIC = 1
+#: the zeroth-order fallback of a wall particle whose ghost-node system is ill-posed (module docstring)
+FALLBACKS = {"shepard": FALLBACK_SHEPARD, "hydrostatic": FALLBACK_HYDROSTATIC}
 
 
 class WallGhosts(NamedTuple):
@@ -144,6 +166,90 @@ def cylinder_wall_ghosts(pos: np.ndarray, center, radius: float, z_min: float, z
     return 2.0 * q - pos, v / np.linalg.norm(v, axis=1, keepdims=True)
 
 
+@njit(inline="always", cache=True)
+def hydrostatic_pressure_term(rho_j: float, rho0: float, hydro, dg: float) -> float:
+    """P_j + ρ_j g·(x_w − x_j) [Pa]: neighbour j's pressure (eq. 12) carried to the wall particle by the
+    hydrostatic gradient ∇P = ρ g; ``dg`` = g·(x_w − x_j) [m²/s²], ``hydro`` = (B, γ, g…)."""
+    return tait_pressure(rho_j, rho0, hydro[0], hydro[1]) + rho_j * dg
+
+
+@njit(inline="always", cache=True)
+def no_pull_density(rho_bar: float, rho0: float, hydro) -> float:
+    """The density floor of a wall particle under the hydrostatic fallback [kg/m³]: the density whose pressure is
+    −max(P(ρ̄), 0), with ρ̄ the kernel mean of the fluid's density about the ghost node. Then the pair term
+    P_a/ρ_a² + P_w/ρ_w² of a fluid neighbour at that mean pressure is not negative: the wall never pulls the
+    fluid, yet a wall particle above the free surface can carry the negative pressure of the hydrostatic field
+    continued up to it, so that it does not press down on the water beside it as a lid at P = 0 would."""
+    return tait_density(-max(tait_pressure(rho_bar, rho0, hydro[0], hydro[1]), 0.0), rho0, hydro[0], hydro[1])
+
+
+@njit(inline="always", cache=True)
+def hydrostatic_shepard_2d(pos, rho, mass, kind, cell_start, origin, inv_cell, nx, n1, kern, xg0, xg1, xw0, xw1, rho0,
+                           hydro) -> float:
+    """ρ_w of the hydrostatic fallback at the 2D wall particle x_w from the fluid about its ghost node x_g:
+    P_w = Σ_j V_j W_gj [P_j + ρ_j g·(x_w − x_j)] / Σ_j V_j W_gj, ρ_w = ρ(P_w) (eq. 12 inverted). This is the
+    wall pressure of Adami, Hu & Adams (2012, "A generalized wall boundary condition for smoothed particle
+    hydrodynamics", J. Comput. Phys. 231, eq. 27) for a wall at rest, with the kernel about the ghost node.
+    ρ0 without fluid neighbours; the caller floors ρ_w at ρ0."""
+    h = kern[0]
+    inv_h = kern[1]
+    alpha_d = kern[2]
+    support2 = 4.0 * h * h
+    sum_w = 0.0
+    sum_p = 0.0
+    lo0, hi0, lo1, hi1 = stencil_2d(xg0, xg1, origin, inv_cell, nx, n1)
+    for j1 in range(lo1, hi1):
+        first, last = row_particles(cell_start, j1, 0, nx, n1, lo0, hi0)
+        for j in range(first, last):
+            if kind[j] != KIND_FLUID:
+                continue
+            d0 = pos[j, 0] - xg0
+            d1 = pos[j, 1] - xg1
+            r2 = d0 * d0 + d1 * d1
+            if r2 >= support2:
+                continue
+            w = mass[j] / rho[j] * wendland_w(r2, inv_h, alpha_d)
+            dg = hydro[2] * (xw0 - pos[j, 0]) + hydro[3] * (xw1 - pos[j, 1])
+            sum_w += w
+            sum_p += w * hydrostatic_pressure_term(rho[j], rho0, hydro, dg)
+    if sum_w <= 0.0:
+        return rho0
+    return tait_density(sum_p / sum_w, rho0, hydro[0], hydro[1])
+
+
+@njit(inline="always", cache=True)
+def hydrostatic_shepard_3d(pos, rho, mass, kind, cell_start, origin, inv_cell, nx, n1, n2, kern, xg, p, rho0,
+                           hydro) -> float:
+    """The 3D twin of :func:`hydrostatic_shepard_2d` for wall particle p (``xg`` its ghost node)."""
+    h = kern[0]
+    inv_h = kern[1]
+    alpha_d = kern[2]
+    support2 = 4.0 * h * h
+    sum_w = 0.0
+    sum_p = 0.0
+    lo0, hi0, lo1, hi1, lo2, hi2 = stencil_3d(xg[0], xg[1], xg[2], origin, inv_cell, nx, n1, n2)
+    for j2 in range(lo2, hi2):
+        for j1 in range(lo1, hi1):
+            first, last = row_particles(cell_start, j1, j2, nx, n1, lo0, hi0)
+            for j in range(first, last):
+                if kind[j] != KIND_FLUID:
+                    continue
+                d0 = pos[j, 0] - xg[0]
+                d1 = pos[j, 1] - xg[1]
+                d2 = pos[j, 2] - xg[2]
+                r2 = d0 * d0 + d1 * d1 + d2 * d2
+                if r2 >= support2:
+                    continue
+                w = mass[j] / rho[j] * wendland_w(r2, inv_h, alpha_d)
+                dg = (hydro[2] * (pos[p, 0] - pos[j, 0]) + hydro[3] * (pos[p, 1] - pos[j, 1])
+                      + hydro[4] * (pos[p, 2] - pos[j, 2]))
+                sum_w += w
+                sum_p += w * hydrostatic_pressure_term(rho[j], rho0, hydro, dg)
+    if sum_w <= 0.0:
+        return rho0
+    return tait_density(sum_p / sum_w, rho0, hydro[0], hydro[1])
+
+
 @njit(cache=True)
 def wall_indices(kind, n, out) -> int:
     """Write the indices of the wall particles among the first ``n`` into ``out``; returns their count.
@@ -159,7 +265,7 @@ def wall_indices(kind, n, out) -> int:
 
 @njit(inline="always", cache=True)
 def mdbc_wall(p, pos, vel, rho, mass, kind, ident, cell_start, origin, inv_cell, nx, n1, kern, ghost, normal, rho0,
-              slip, det_min, n_shepard_min):
+              hydro, fallback, slip, det_min, n_shepard_min):
     """Set ρ and v of 2D wall particle p from its ghost node (English et al. 2022, eq. 7; the module
     docstring); returns the method used (METHOD_NONE: dry). Written once for the CPU loop and the CUDA
     kernel (floodsph.cuda.boundaries)."""
@@ -192,11 +298,18 @@ def mdbc_wall(p, pos, vel, rho, mass, kind, ident, cell_start, origin, inv_cell,
             method = METHOD_FIRST_ORDER
         elif a00 > 0.0:
             inv_s = 1.0 / a00
-            rho_w = br0 * inv_s
+            if fallback == FALLBACK_HYDROSTATIC:
+                rho_w = hydrostatic_shepard_2d(pos, rho, mass, kind, cell_start, origin, inv_cell, nx, n1, kern, xg0,
+                                               xg1, pos[p, 0], pos[p, 1], rho0, hydro)
+            else:
+                rho_w = br0 * inv_s
             ug = bu0 * inv_s
             wg = bw0 * inv_s
             method = METHOD_SHEPARD
-    rho[p] = max(rho_w, rho0)
+    rho_floor = rho0
+    if fallback == FALLBACK_HYDROSTATIC and a00 > 0.0:
+        rho_floor = min(rho0, no_pull_density(br0 / a00, rho0, hydro))
+    rho[p] = max(rho_w, rho_floor)
     if slip == SLIP_NO_SLIP:
         vel[p, 0] = -ug
         vel[p, 1] = -wg
@@ -212,11 +325,11 @@ def mdbc_wall(p, pos, vel, rho, mass, kind, ident, cell_start, origin, inv_cell,
 
 @njit(parallel=True, fastmath=True, cache=True)
 def _mdbc_walls(pos, vel, rho, mass, kind, ident, walls, n_walls, cell_start, origin, inv_cell, nx, n1, kern,
-                ghost, normal, rho0, slip, det_min, n_shepard_min, method_used):
+                ghost, normal, rho0, hydro, fallback, slip, det_min, n_shepard_min, method_used):
     for j in prange(n_walls):
         p = walls[j]
         method_used[p] = mdbc_wall(p, pos, vel, rho, mass, kind, ident, cell_start, origin, inv_cell, nx, n1, kern,
-                                   ghost, normal, rho0, slip, det_min, n_shepard_min)
+                                   ghost, normal, rho0, hydro, fallback, slip, det_min, n_shepard_min)
 
 
 #: wall particles per task of the 3D mDBC pass (each task allocates its 4×4 system once)
@@ -225,7 +338,7 @@ WALLS_PER_TASK_3D = 256
 
 @njit(inline="always", cache=True)
 def mdbc_wall_3d(p, pos, vel, rho, mass, kind, ident, cell_start, origin, inv_cell, nx, n1, n2, kern, ghost, normal,
-                 rho0, slip, det_min, n_shepard_min, a, b, xg, vg):
+                 rho0, hydro, fallback, slip, det_min, n_shepard_min, a, b, xg, vg):
     """Set ρ and v of 3D wall particle p from its ghost node (the 4×4 system); returns the method used.
     ``a``, ``b`` (4×4) and ``xg``, ``vg`` (3) are work arrays (one set per CPU task, local arrays of a
     CUDA thread). Written once for the CPU loop and the CUDA kernel (floodsph.cuda.boundaries)."""
@@ -240,6 +353,9 @@ def mdbc_wall_3d(p, pos, vel, rho, mass, kind, ident, cell_start, origin, inv_ce
     n_nb = corrected_system_3d(pos, vel, rho, mass, kind, cell_start, origin, inv_cell, nx, n1, n2, h, inv_h,
                                alpha_d, fac_grad, xg, a, b)
     rho_w = rho0
+    rho_floor = rho0
+    if fallback == FALLBACK_HYDROSTATIC and a[0, 0] > 0.0:
+        rho_floor = min(rho0, no_pull_density(b[0, 0] / a[0, 0], rho0, hydro))
     method = solve_corrected_3d(a, b, n_nb, det_min, n_shepard_min)
     if method != METHOD_NONE:
         # ρ_w = ρ_g + ∇ρ_g·(x_w − x_g), with (h∇ρ)·(x_w − x_g)/h (no gradient under Shepard)
@@ -247,7 +363,10 @@ def mdbc_wall_3d(p, pos, vel, rho, mass, kind, ident, cell_start, origin, inv_ce
         for k in range(3):
             rho_w += b[1 + k, 0] * (pos[p, k] - xg[k]) * inv_h
             vg[k] = b[0, 1 + k]
-    rho[p] = max(rho_w, rho0)
+        if method == METHOD_SHEPARD and fallback == FALLBACK_HYDROSTATIC:
+            rho_w = hydrostatic_shepard_3d(pos, rho, mass, kind, cell_start, origin, inv_cell, nx, n1, n2, kern, xg, p,
+                                           rho0, hydro)
+    rho[p] = max(rho_w, rho_floor)
     if slip == SLIP_NO_SLIP:
         for k in range(3):
             vel[p, k] = -vg[k]
@@ -263,7 +382,7 @@ def mdbc_wall_3d(p, pos, vel, rho, mass, kind, ident, cell_start, origin, inv_ce
 
 @njit(parallel=True, fastmath=True, cache=True)
 def _mdbc_walls_3d(pos, vel, rho, mass, kind, ident, walls, n_walls, cell_start, origin, inv_cell, nx, n1, n2, kern,
-                   ghost, normal, rho0, slip, det_min, n_shepard_min, method_used):
+                   ghost, normal, rho0, hydro, fallback, slip, det_min, n_shepard_min, method_used):
     n_tasks = (n_walls + WALLS_PER_TASK_3D - 1) // WALLS_PER_TASK_3D
     for task in prange(n_tasks):
         a = np.empty((4, 4))
@@ -273,7 +392,8 @@ def _mdbc_walls_3d(pos, vel, rho, mass, kind, ident, walls, n_walls, cell_start,
         for j in range(task * WALLS_PER_TASK_3D, min((task + 1) * WALLS_PER_TASK_3D, n_walls)):
             p = walls[j]
             method_used[p] = mdbc_wall_3d(p, pos, vel, rho, mass, kind, ident, cell_start, origin, inv_cell, nx, n1,
-                                          n2, kern, ghost, normal, rho0, slip, det_min, n_shepard_min, a, b, xg, vg)
+                                          n2, kern, ghost, normal, rho0, hydro, fallback, slip, det_min,
+                                          n_shepard_min, a, b, xg, vg)
 
 
 class MdbcWalls:
@@ -288,7 +408,8 @@ class MdbcWalls:
     """
 
     def __init__(self, ghosts: WallGhosts, kern, rho0: float, slip: int = SLIP_ZERO,
-                 det_min: float | None = None, n_shepard_min: int = DEFAULT_N_SHEPARD_MIN):
+                 det_min: float | None = None, n_shepard_min: int = DEFAULT_N_SHEPARD_MIN,
+                 fallback: int = FALLBACK_SHEPARD, b_tait: float = 0.0, gamma: float = 7.0, gravity=()):
         if ghosts.node.shape[1] not in (2, 3):
             raise ValueError(f"mDBC ghost nodes must have 2 or 3 coordinates, got {ghosts.node.shape[1]}")
         self.dim = ghosts.node.shape[1]
@@ -300,6 +421,12 @@ class MdbcWalls:
             det_min = DEFAULT_DET_MIN_3D if self.dim == 3 else DEFAULT_DET_MIN
         self.det_min = float(det_min)
         self.n_shepard_min = int(n_shepard_min)
+        self.fallback = int(fallback)
+        if self.fallback == FALLBACK_HYDROSTATIC and (b_tait <= 0.0 or len(gravity) != self.dim):
+            raise ValueError("the hydrostatic fallback needs the EOS's B > 0 and a gravity vector of the case's dimension")
+        g = tuple(float(c) for c in gravity) + (0.0,) * (3 - len(gravity))
+        #: (B [Pa], γ, g_x, g_y, g_z [m/s²]) of the hydrostatic fallback (2D: g_x, g_z, 0)
+        self.hydro = (float(b_tait), float(gamma)) + g
         self.method_used = np.zeros(0, dtype=np.int8)
         self._walls = np.zeros(0, dtype=np.int64)
 
@@ -316,10 +443,11 @@ class MdbcWalls:
         if self.dim == 3:
             _mdbc_walls_3d(particles.pos, particles.vel, particles.rho, particles.mass, particles.kind, particles.ident,
                            self._walls, n_walls, cell_start, origin, inv_cell, nx, n1, n2, self.kern,
-                           self.ghosts.node, self.ghosts.normal, self.rho0, self.slip, self.det_min,
-                           self.n_shepard_min, self.method_used)
+                           self.ghosts.node, self.ghosts.normal, self.rho0, self.hydro, self.fallback, self.slip,
+                           self.det_min, self.n_shepard_min, self.method_used)
             return self.method_used[:n]
         _mdbc_walls(particles.pos, particles.vel, particles.rho, particles.mass, particles.kind, particles.ident,
                     self._walls, n_walls, cell_start, origin, inv_cell, nx, n1, self.kern, self.ghosts.node,
-                    self.ghosts.normal, self.rho0, self.slip, self.det_min, self.n_shepard_min, self.method_used)
+                    self.ghosts.normal, self.rho0, self.hydro, self.fallback, self.slip, self.det_min,
+                    self.n_shepard_min, self.method_used)
         return self.method_used[:n]
