@@ -18,9 +18,11 @@ declare -A SETS=(
   [delta02]="--set physics.delta=0.2"
   [mdbc]="--set walls.condition=\"mdbc\""                # and its 3D default fallback, "hydrostatic"
   [mdbc_shepard]="--set walls.condition=\"mdbc\" --set walls.fallback=\"shepard\""  # the fallback before it
+  [riemann]="--set physics.scheme=\"riemann\""           # Zhang, Hu & Adams 2017 (no Π, no δ-SPH), DBC
+  [riemann_mdbc]="--set physics.scheme=\"riemann\" --set walls.condition=\"mdbc\""
 )
 LABELS=("$@")
-[ ${#LABELS[@]} -eq 0 ] && LABELS=(c20 c15 c10 delta02 mdbc mdbc_shepard)
+[ ${#LABELS[@]} -eq 0 ] && LABELS=(c20 c15 c10 delta02 mdbc mdbc_shepard riemann riemann_mdbc)
 for label in "${LABELS[@]}"; do
   out="$ROOT/$label"
   if [ ! -f "$out/spheric-test2/summary.json" ]; then

@@ -205,8 +205,10 @@ def _run(case: Case, run_dir: Path, progress: bool, log, resume=None, manifest=N
     resuming = resume is not None
     for warning in case.warnings:
         log(f"  warning: {warning}")
+    scheme = ("scheme: riemann (Zhang et al. 2017; no α, no density diffusion)" if c.scheme == "riemann"
+              else f"α = {c.alpha:g}, density diffusion: {c.density_diffusion}")
     log(f"  {p.count(KIND_FLUID)} fluid + {p.count(KIND_WALL)} wall particles, dx = {c.dx:g} m, "
-        f"h = {c.h:.4g} m, c0 = {c.c0:.4g} m/s, α = {c.alpha:g}, density diffusion: {c.density_diffusion}")
+        f"h = {c.h:.4g} m, c0 = {c.c0:.4g} m/s, {scheme}")
     callbacks = []
     writer = gauges = None
     if cfg.output.hdf5 or cfg.output.vtk:

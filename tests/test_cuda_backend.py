@@ -224,6 +224,13 @@ def test_device_steps_the_same_particles_as_the_cpu_with_mdbc_walls():
     assert_same_particles(cpu, gpu)
 
 
+def test_device_steps_the_same_particles_as_the_cpu_with_the_riemann_scheme():
+    cpu = stepped("dambreak-dry", 0.025, ('physics.scheme="riemann"',), "cpu")
+    gpu = stepped("dambreak-dry", 0.025, ('physics.scheme="riemann"',), "cuda")
+    assert gpu.rates.pair_constants.scheme == 1
+    assert_same_particles(cpu, gpu)
+
+
 @pytest.mark.long
 def test_device_steps_the_same_particles_as_the_cpu_through_an_inlet():
     # the study's case 4, coarse: an inlet buffer with imposed velocity, its lining walls, mDBC

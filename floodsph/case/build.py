@@ -381,7 +381,7 @@ def build_case(cfg: CaseConfig) -> Case:
     h = smoothing_length(dx, dim, ph.coef_h)
     const = PhysicsConstants(dim, dx, h, ph.rho0, ph.gamma, c0, ph.alpha, gravity,
                              ph.density_diffusion, ph.delta, cfg.time.cfl, ph.wall_viscosity, ph.viscosity, ph.nu,
-                             ph.sps_smagorinsky, ph.sps_blin)
+                             ph.sps_smagorinsky, ph.sps_blin, ph.scheme)
     # the outlet feedback's wave speed: long gravity waves over the water depth, sound without gravity
     wave_speed = math.sqrt(g * depth_max) if g > 0.0 else c0
     zones = [resolve_zone(cfg, i, const.B, wave_speed) for i in range(len(cfg.open_boundary))]

@@ -9,7 +9,13 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validat
 
 from floodsph.config import consistency
 from floodsph.config.errors import CaseConfigError
-from floodsph.physics.constants import DENSITY_DIFFUSION_MODES, VISCOSITY_MODES, smoothing_length, support_layers
+from floodsph.physics.constants import (
+    DENSITY_DIFFUSION_MODES,
+    SCHEMES,
+    VISCOSITY_MODES,
+    smoothing_length,
+    support_layers,
+)
 
 G_DEFAULT = 9.81  #: default gravity magnitude [m/s²], along -z (the last axis)
 #: default physics.coef_h in 3D: h = √3·(√3/2)·dx = 1.5·dx (tests/test_three_d.py)
@@ -112,6 +118,13 @@ class Physics(_Model):
         '"fourtakas" (default: Fourtakas et al. 2019, which mDBC walls need; docs/validation/walls.md).'
     )
     delta: float = Field(0.1, ge=0, description="Density-diffusion coefficient δ (default 0.1, >= 0).")
+    scheme: Literal[SCHEMES] = Field(  # type: ignore[valid-type]
+        "wcsph", description='Pair scheme of the pressure and continuity terms: "wcsph" (eqs. 6–7 with the '
+        'artificial viscosity and density diffusion above; the study\'s configuration, default) or "riemann" '
+        "(Zhang, Hu & Adams 2017: the pair's pressure and velocity from a linearised Riemann problem along the "
+        "line of centres with their low-dissipation limiter; alpha and density_diffusion are then not applied, "
+        "a physical viscosity is; CPU only).",
+    )
     wall_viscosity: float = Field(
         0.0, ge=0, description="Factor on the viscous term of fluid–wall pairs (artificial, laminar and SPS), as "
         "DualSPHysics' ViscoBoundFactor (default 0: none, the fluid slides along the walls without viscous drag — "

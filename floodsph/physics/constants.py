@@ -7,6 +7,8 @@ from dataclasses import dataclass
 
 DENSITY_DIFFUSION_MODES = ("none", "molteni", "fourtakas")
 VISCOSITY_MODES = ("artificial", "laminar", "laminar_sps")
+#: the pair scheme of the pressure and continuity terms (pair_terms.py)
+SCHEMES = ("wcsph", "riemann")
 
 
 @dataclass(frozen=True)
@@ -22,7 +24,9 @@ class PhysicsConstants:
     terms of fluid–wall pairs (1: no-slip, 0: free slip); viscosity: "artificial" (Monaghan Π with α,
     the study's configuration) | "laminar" (Lo & Shao 2002 with ν0 = nu [m²/s], α not applied) |
     "laminar_sps" (laminar plus the SPS eddy viscosity of Dalrymple & Rogers 2006 with the
-    Smagorinsky constant sps_smagorinsky = C_s and the blending constant sps_blin = C_I).
+    Smagorinsky constant sps_smagorinsky = C_s and the blending constant sps_blin = C_I); scheme: "wcsph"
+    (the pressure and continuity terms of eqs. 6–7 with Π and δ-SPH) | "riemann" (Zhang, Hu & Adams 2017:
+    both from a pair Riemann problem, no Π and no δ-SPH; pair_terms.py).
     """
 
     dim: int
@@ -41,8 +45,11 @@ class PhysicsConstants:
     nu: float = 1.0e-6
     sps_smagorinsky: float = 0.12
     sps_blin: float = 0.0066
+    scheme: str = "wcsph"
 
     def __post_init__(self) -> None:
+        if self.scheme not in SCHEMES:
+            raise ValueError(f"scheme must be one of {SCHEMES}, got {self.scheme!r}")
         if self.viscosity not in VISCOSITY_MODES:
             raise ValueError(f"viscosity must be one of {VISCOSITY_MODES}, got {self.viscosity!r}")
         if self.density_diffusion not in DENSITY_DIFFUSION_MODES:

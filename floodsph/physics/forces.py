@@ -8,7 +8,7 @@ import numpy as np
 from ..profiling import NULL_TIMER
 from .constants import PhysicsConstants
 from .kernels import kernel_tuple
-from .pair_terms import PairConstants
+from .pair_terms import SCHEME_CODES, SCHEME_RIEMANN, PairConstants
 from .rhs import RateOutput, RateState, particle_rates, particle_state, time_step_limits
 from .rhs_symmetric import (
     NEIGHBOURS_RECORD,
@@ -45,17 +45,22 @@ def pair_constants(c: PhysicsConstants) -> PairConstants:
     diffusion = c.density_diffusion != "none"
     mode = VISCOSITY_MODE[c.viscosity]
     sps = mode == VISC_LAMINAR_SPS
+    scheme = SCHEME_CODES[c.scheme]
+    if scheme == SCHEME_RIEMANN:  # the Riemann solver's dissipation replaces Π and δ-SPH (pair_terms.py)
+        diffusion = False
     return PairConstants(
         h=h, inv_h=inv_h, fac_grad=fac_grad, support2=4.0 * h * h,
-        alpha=float(c.alpha) if mode == VISC_ARTIFICIAL else 0.0,  # physical viscosity replaces Π_ab
+        # physical viscosity, or the Riemann scheme, replaces Π_ab
+        alpha=float(c.alpha) if mode == VISC_ARTIFICIAL and scheme != SCHEME_RIEMANN else 0.0,
         eta2=c.eta2,
-        ddt_mode=DENSITY_DIFFUSION_MODE[c.density_diffusion],
+        ddt_mode=DENSITY_DIFFUSION_MODE[c.density_diffusion] if diffusion else DENSITY_DIFFUSION_MODE["none"],
         ddt_coef=c.delta * 2.0 * c.h * c.c0 if diffusion else 0.0,
         rho0=float(c.rho0), hydro_coef=c.rho0 * c.g / c.B, inv_gamma=1.0 / c.gamma,
         wall_visc=float(c.wall_viscosity),
         visc_mode=mode, nu0=float(c.nu) if mode != VISC_ARTIFICIAL else 0.0,
         sps_smag2=(c.sps_smagorinsky * c.dx) ** 2 if sps else 0.0,
         sps_blin=(2.0 / 3.0) * c.sps_blin * c.dx * c.dx if sps else 0.0,
+        scheme=scheme,
     )
 
 

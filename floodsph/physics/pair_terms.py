@@ -45,6 +45,7 @@ class PairConstants(NamedTuple):
     nu0: float  #: kinematic viscosity ν0 of the laminar term [m²/s] (0 with artificial viscosity)
     sps_smag2: float  #: (C_s Δl)² of the SPS eddy viscosity [m²] (0 without SPS)
     sps_blin: float  #: (2/3) C_I Δl² of the SPS isotropic stress [m²] (0 without SPS)
+    scheme: int  #: SCHEME_WCSPH | SCHEME_RIEMANN (below)
     # (scalars only: a tuple nested in a tuple cannot enter a Numba prange body, so the gravity
     # vector travels as its own argument; its length is the loops' compile-time dimension)
 
@@ -159,6 +160,70 @@ def density_diffusion_term(psi_ab: float, fab: float, r2: float, inv_r2e: float,
     δ-SPH sum D_a/(δ 2h c0) (METHOD.md, density diffusion). Particle b receives
     ``density_diffusion_term(ψ_ba, fab, r2, inv_r2e, V_a)``."""
     return psi_ab * (-fab * r2 * inv_r2e) * vol_b
+
+
+# --- the Riemann scheme (physics.scheme = "riemann") ---------------------------------------------
+# Zhang, Hu & Adams (2017), "A weakly compressible SPH method based on a low-dissipation Riemann solver",
+# J. Comput. Phys. 335, 605–620: along the line of centres e_ab = (x_b − x_a)/r of a pair, the left state is
+# a's (ρ_a, U_a = v_a·e_ab, P_a), the right b's; the linearised solver gives the interface velocity U* and
+# pressure P*, and the pair terms use them in place of v_b and (P_a + P_b)/2. Π and δ-SPH are not applied:
+# the solver's own dissipation replaces them.
+
+SCHEME_WCSPH = 0
+SCHEME_RIEMANN = 1
+SCHEME_CODES = {"wcsph": SCHEME_WCSPH, "riemann": SCHEME_RIEMANN}
+#: η of the low-dissipation limiter β = min(η max(U_a − U_b, 0), c̄) (Zhang et al. 2017)
+RIEMANN_LIMITER = 3.0
+
+
+@njit(inline="always", cache=True)
+def riemann_star(rho_a: float, rho_b: float, u_a: float, u_b: float, p_a: float, p_b: float, c_a: float,
+                 c_b: float) -> tuple[float, float]:
+    """(U* [m/s], P* [Pa]) of the pair's linearised Riemann problem (Zhang et al. 2017, eqs. 15–17 with their
+    limiter): ρ̄, c̄ the pair's means, U* = (U_a + U_b)/2 + (P_a − P_b)/(2 ρ̄ c̄) and
+    P* = (P_a + P_b)/2 + ρ̄ β (U_a − U_b)/2 with β = min(η max(U_a − U_b, 0), c̄), η = RIEMANN_LIMITER:
+    dissipation only where the pair approaches, and no more than the full solver's (β = c̄).
+    U_a, U_b are the velocities along e_ab = (x_b − x_a)/r. Swapping a and b reverses e: U* changes sign,
+    P* does not (so the momentum term is antisymmetric and conserves momentum)."""
+    rho_m = 0.5 * (rho_a + rho_b)
+    c_m = 0.5 * (c_a + c_b)
+    du = u_a - u_b
+    beta = min(RIEMANN_LIMITER * max(du, 0.0), c_m)
+    return 0.5 * (u_a + u_b) + 0.5 * (p_a - p_b) / (rho_m * c_m), 0.5 * (p_a + p_b) + 0.5 * rho_m * beta * du
+
+
+@njit(inline="always", cache=True)
+def riemann_continuity_term(rho_a: float, vol_b: float, fab: float, r: float, u_a: float, u_star: float) -> float:
+    """2 ρ_a V_b (v_a − v*)·∇_a W_ab = −2 ρ_a V_b F r (U_a − U*) [kg/(m^dim s)]: one term of dρ_a/dt (Zhang et
+    al. 2017, eq. 10; only v*'s component along e_ab enters, as ∇_a W_ab = F r_ab = −F r e_ab). Particle b
+    receives ``riemann_continuity_term(ρ_b, V_a, fab, r, −U_b, −U*)``."""
+    return -2.0 * rho_a * vol_b * fab * r * (u_a - u_star)
+
+
+@njit(inline="always", cache=True)
+def riemann_momentum_coefficient(p_star: float, rho_a: float, rho_b: float, fab: float) -> float:
+    """C_ab = 2 P*/(ρ_a ρ_b) F, so that dv_a/dt ∋ −m_b C_ab r_ab (Zhang et al. 2017, eq. 11), in the place of
+    :func:`momentum_coefficient`; symmetric in (a, b) as P* is."""
+    return 2.0 * p_star / (rho_a * rho_b) * fab
+
+
+@njit(inline="always", cache=True)
+def riemann_pair(pos, vel, rho, prr, sound, a, b, d0, d1, d2, r2, dim):
+    """(U_a, U_b, U* [m/s], P* [Pa], r [m]) of pair (a, b) whose separation r_ab = x_a − x_b is (d0, d1, d2):
+    the states of :func:`riemann_star` read from the arrays (P = (P/ρ²) ρ²)."""
+    r = r2 ** 0.5
+    inv_r = 1.0 / r
+    # e_ab = −r_ab / r
+    ua = -(vel[a, 0] * d0 + vel[a, 1] * d1) * inv_r
+    ub = -(vel[b, 0] * d0 + vel[b, 1] * d1) * inv_r
+    if dim == 3:
+        ua -= vel[a, 2] * d2 * inv_r
+        ub -= vel[b, 2] * d2 * inv_r
+    rho_a = rho[a]
+    rho_b = rho[b]
+    u_star, p_star = riemann_star(rho_a, rho_b, ua, ub, prr[a] * rho_a * rho_a, prr[b] * rho_b * rho_b, sound[a],
+                                  sound[b])
+    return ua, ub, u_star, p_star, r
 
 
 # --- physical viscosity (physics.viscosity = "laminar" | "laminar_sps"; METHOD.md, "Viscosity") ----

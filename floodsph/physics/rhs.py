@@ -24,6 +24,7 @@ from ..particles import KIND_FLUID
 from .eos import tait_state
 from .kernels import wendland_f
 from .pair_terms import (
+    SCHEME_RIEMANN,
     artificial_viscosity,
     continuity_term,
     density_diffusion_psi,
@@ -35,6 +36,9 @@ from .pair_terms import (
     momentum_coefficient,
     pair_diffuses,
     pair_interacts,
+    riemann_continuity_term,
+    riemann_momentum_coefficient,
+    riemann_pair,
     sps_force,
     viscosity_factor,
     viscous_dt_term,
@@ -153,6 +157,7 @@ def gather_particle_rates(a, pos, vel, rho, mass, kind, prr, sound, tau, vol, ce
         consts.ddt_coef, consts.rho0, consts.hydro_coef, consts.inv_gamma, consts.wall_visc)
     visc_mode = consts.visc_mode
     nu0 = consts.nu0
+    riemann = consts.scheme == SCHEME_RIEMANN
     dim = len(gravity)
     ka = kind[a]
     ax0 = 0.0
@@ -180,16 +185,24 @@ def gather_particle_rates(a, pos, vel, rho, mass, kind, prr, sound, tau, vol, ce
                         continue
                     fab = wendland_f(r2, inv_h, fac_grad)
                     mb = mass[b]
-                    drho_a += continuity_term(mb, vr, fab)
+                    p_star = 0.0
+                    if riemann:  # loop-invariant branch, as δ-SPH below
+                        ua, _, u_star, p_star, r = riemann_pair(pos, vel, rho, prr, sound, a, b, d0, d1, d2, r2, dim)
+                        drho_a += riemann_continuity_term(rho_a, vol[b], fab, r, ua, u_star)
+                    else:
+                        drho_a += continuity_term(mb, vr, fab)
                     if not gets_acceleration(ka):
                         continue
                     rho_b = rho[b]
                     inv_r2e = 1.0 / (r2 + eta2)
                     mu = viscous_mu(h, vr, inv_r2e)
                     vmax_a = max(vmax_a, viscous_dt_term(mu))
-                    pi_ab = artificial_viscosity(mu, c_a, sound[b], rho_a, rho_b, alpha) * viscosity_factor(
-                        ka, kb, wall_visc)
-                    coef = -mb * momentum_coefficient(prr_a, prr[b], pi_ab, fab)
+                    if riemann:
+                        coef = -mb * riemann_momentum_coefficient(p_star, rho_a, rho_b, fab)
+                    else:
+                        pi_ab = artificial_viscosity(mu, c_a, sound[b], rho_a, rho_b, alpha) * viscosity_factor(
+                            ka, kb, wall_visc)
+                        coef = -mb * momentum_coefficient(prr_a, prr[b], pi_ab, fab)
                     ax0 += coef * d0
                     ax1 += coef * d1
                     ax2 += coef * d2

@@ -34,6 +34,7 @@ from ..nnps.cell_list import neighbour_span, row_particles
 from ..threads import claim
 from .kernels import wendland_f
 from .pair_terms import (
+    SCHEME_RIEMANN,
     artificial_viscosity,
     continuity_term,
     density_diffusion_psi_pair,
@@ -44,6 +45,9 @@ from .pair_terms import (
     momentum_coefficient,
     pair_diffuses,
     pair_interacts,
+    riemann_continuity_term,
+    riemann_momentum_coefficient,
+    riemann_pair,
     viscosity_factor,
     viscous_dt_term,
     viscous_mu,
@@ -185,8 +189,15 @@ def _pair(a, b, pos, vel, rho, mass, kind, prr, sound, tau, vol, consts, dim, pa
     fab = wendland_f(r2, consts.inv_h, consts.fac_grad)
     ma = mass[a]
     mb = mass[b]
-    part[ra, dim] += continuity_term(mb, vr, fab)
-    part[rb, dim] += continuity_term(ma, vr, fab)
+    riemann = consts.scheme == SCHEME_RIEMANN
+    p_star = 0.0
+    if riemann:
+        ua, ub, u_star, p_star, r = riemann_pair(pos, vel, rho, prr, sound, a, b, d0, d1, d2, r2, dim)
+        part[ra, dim] += riemann_continuity_term(rho[a], vol[b], fab, r, ua, u_star)
+        part[rb, dim] += riemann_continuity_term(rho[b], vol[a], fab, r, -ub, -u_star)
+    else:
+        part[ra, dim] += continuity_term(mb, vr, fab)
+        part[rb, dim] += continuity_term(ma, vr, fab)
     a_acc = gets_acceleration(ka)
     b_acc = gets_acceleration(kb)
     if not (a_acc or b_acc):
@@ -196,9 +207,12 @@ def _pair(a, b, pos, vel, rho, mass, kind, prr, sound, tau, vol, consts, dim, pa
     inv_r2e = 1.0 / (r2 + consts.eta2)
     mu = viscous_mu(consts.h, vr, inv_r2e)
     vdt = viscous_dt_term(mu)
-    pi_ab = artificial_viscosity(mu, sound[a], sound[b], rho_a, rho_b, consts.alpha) * viscosity_factor(
-        ka, kb, consts.wall_visc)
-    common = momentum_coefficient(prr[a], prr[b], pi_ab, fab)  # the pair force is antisymmetric
+    if riemann:
+        common = riemann_momentum_coefficient(p_star, rho_a, rho_b, fab)
+    else:
+        pi_ab = artificial_viscosity(mu, sound[a], sound[b], rho_a, rho_b, consts.alpha) * viscosity_factor(
+            ka, kb, consts.wall_visc)
+        common = momentum_coefficient(prr[a], prr[b], pi_ab, fab)  # the pair force is antisymmetric
     if a_acc:
         coef = -mb * common
         part[ra, 0] += coef * d0

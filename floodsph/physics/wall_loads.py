@@ -24,10 +24,13 @@ from numba import njit, prange
 from ..nnps.cell_list import particle_stencil, row_particles
 from .kernels import wendland_f
 from .pair_terms import (
+    SCHEME_RIEMANN,
     artificial_viscosity,
     in_support,
     momentum_coefficient,
     pair_interacts,
+    riemann_momentum_coefficient,
+    riemann_pair,
     viscosity_factor,
     viscous_mu,
 )
@@ -86,8 +89,12 @@ def wall_particle_force(b, pos, vel, rho, mass, kind, prr, sound, tau, cell_star
                 inv_r2e = 1.0 / (r2 + consts.eta2)
                 mu = viscous_mu(consts.h, vr, inv_r2e)
                 fv = viscosity_factor(ka, kb, consts.wall_visc)
-                pi_ab = artificial_viscosity(mu, sound[a], sound[b], rho[a], rho[b], consts.alpha) * fv
-                coef = mass[a] * mb * momentum_coefficient(prr[a], prr[b], pi_ab, fab)  # b receives +m_a C_ab r_ab
+                if consts.scheme == SCHEME_RIEMANN:
+                    p_star = riemann_pair(pos, vel, rho, prr, sound, a, b, d0, d1, d2, r2, dim)[3]
+                    coef = mass[a] * mb * riemann_momentum_coefficient(p_star, rho[a], rho[b], fab)
+                else:
+                    pi_ab = artificial_viscosity(mu, sound[a], sound[b], rho[a], rho[b], consts.alpha) * fv
+                    coef = mass[a] * mb * momentum_coefficient(prr[a], prr[b], pi_ab, fab)  # b gets +m_a C_ab r_ab
                 f0 += coef * d0
                 f1 += coef * d1
                 f2 += coef * d2
