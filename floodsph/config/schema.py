@@ -1071,7 +1071,8 @@ class CaseConfig(_Model):
             if isinstance(o.density, DensityImposed) and o.density.value is None:
                 o.density.value = self.physics.rho0
         if d != 2 and "condition" not in self.walls.model_fields_set:
-            # mDBC runs in 3D too, but the 3D default stays DBC until mDBC is validated there (docs/three-d.md)
+            # mDBC runs in 3D too, but its walls leak under a dam break there (docs/three-d.md, "Choosing the 3D
+            # default"), so the 3D default stays DBC
             self.walls.condition = "dbc"
         if d != 2 and "fallback" not in self.walls.model_fields_set:
             # measured better in both dimensions (docs/three-d.md, "Wall condition in 3D"); 2D keeps the Shepard

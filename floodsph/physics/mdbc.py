@@ -184,6 +184,15 @@ def no_pull_density(rho_bar: float, rho0: float, hydro) -> float:
 
 
 @njit(inline="always", cache=True)
+def hydrostatic_mean_density(sum_w: float, sum_p: float, rho0: float, hydro) -> float:
+    """ρ(P_w) (eq. 12 inverted) of the kernel mean P_w = ``sum_p`` / ``sum_w`` of the carried pressures; ρ0
+    without fluid neighbours (``sum_w`` = 0)."""
+    if sum_w <= 0.0:
+        return rho0
+    return tait_density(sum_p / sum_w, rho0, hydro[0], hydro[1])
+
+
+@njit(inline="always", cache=True)
 def hydrostatic_shepard_2d(pos, rho, mass, kind, cell_start, origin, inv_cell, nx, n1, kern, xg0, xg1, xw0, xw1, rho0,
                            hydro) -> float:
     """ρ_w of the hydrostatic fallback at the 2D wall particle x_w from the fluid about its ghost node x_g:
@@ -212,9 +221,7 @@ def hydrostatic_shepard_2d(pos, rho, mass, kind, cell_start, origin, inv_cell, n
             dg = hydro[2] * (xw0 - pos[j, 0]) + hydro[3] * (xw1 - pos[j, 1])
             sum_w += w
             sum_p += w * hydrostatic_pressure_term(rho[j], rho0, hydro, dg)
-    if sum_w <= 0.0:
-        return rho0
-    return tait_density(sum_p / sum_w, rho0, hydro[0], hydro[1])
+    return hydrostatic_mean_density(sum_w, sum_p, rho0, hydro)
 
 
 @njit(inline="always", cache=True)
@@ -245,9 +252,7 @@ def hydrostatic_shepard_3d(pos, rho, mass, kind, cell_start, origin, inv_cell, n
                       + hydro[4] * (pos[p, 2] - pos[j, 2]))
                 sum_w += w
                 sum_p += w * hydrostatic_pressure_term(rho[j], rho0, hydro, dg)
-    if sum_w <= 0.0:
-        return rho0
-    return tait_density(sum_p / sum_w, rho0, hydro[0], hydro[1])
+    return hydrostatic_mean_density(sum_w, sum_p, rho0, hydro)
 
 
 @njit(cache=True)
