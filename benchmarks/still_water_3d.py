@@ -76,6 +76,17 @@ def round_tank(condition: str, dx: float, t_end: float) -> dict:
                   "bottom": True}]}
 
 
+def head_offset(particles, dx: float) -> tuple[float, float]:
+    """(mean, std) [mm] of the fluid's pressure-head error more than 3 dx under the surface (``measure``'s
+    offset / rest), from the particles' pressure as stored (call after refresh_pressure)."""
+    n = particles.n
+    f = particles.kind[:n] == KIND_FLUID
+    z, press = particles.pos[:n][f, 2], particles.press[:n][f]
+    use = z < DEPTH - 3 * dx
+    head = press[use] / (RHO0 * G) - (DEPTH - z[use])
+    return 1e3 * head.mean(), 1e3 * head.std()
+
+
 def measure(sim: Simulation, tank: str, dx: float) -> dict:
     """The table's figures of a finished run (module docstring)."""
     sim.refresh_pressure()
@@ -91,9 +102,8 @@ def measure(sim: Simulation, tank: str, dx: float) -> dict:
     else:
         r = np.hypot(x, y)
         inner, corner = r < RADIUS - 3 * dx, r > RADIUS - dx
-    use = z < DEPTH - 3 * dx
-    head = press[f][use] / (RHO0 * G) - (DEPTH - z[use])
-    out = {"rmse_mm": 1e3 * rmse, "offset_mm": 1e3 * head.mean(), "std_mm": 1e3 * head.std(), "gap_inner_dx": z[inner].min() / dx,
+    offset_mm, std_mm = head_offset(p, dx)
+    out = {"rmse_mm": 1e3 * rmse, "offset_mm": offset_mm, "std_mm": std_mm, "gap_inner_dx": z[inner].min() / dx,
            "gap_corner_dx": z[corner].min() / dx if corner.any() else float("nan"), "z_min_dx": z.min() / dx}
     h = sim.case.constants.h
     wall = kind == KIND_WALL
@@ -122,17 +132,6 @@ def measure(sim: Simulation, tank: str, dx: float) -> dict:
     return out
 
 
-def head_offset(particles, dx: float) -> tuple[float, float]:
-    """(mean, std) [mm] of the fluid's pressure-head error more than 3 dx under the surface (``measure``'s
-    offset / rest), from the particles' pressure as stored (call after refresh_pressure)."""
-    n = particles.n
-    f = particles.kind[:n] == KIND_FLUID
-    z, press = particles.pos[:n][f, 2], particles.press[:n][f]
-    use = z < DEPTH - 3 * dx
-    head = press[use] / (RHO0 * G) - (DEPTH - z[use])
-    return 1e3 * head.mean(), 1e3 * head.std()
-
-
 def run(tank: str, condition: str, dx: float, t_end: float, det_min: float | None = None,
         fallback: str | None = None, sample: float | None = None) -> dict:
     case = (box_tank if tank == "box" else round_tank)(condition, dx, t_end)
@@ -142,7 +141,8 @@ def run(tank: str, condition: str, dx: float, t_end: float, det_min: float | Non
     if sample:
         case["time"]["output_interval"] = sample
     cfg = validate_config(case)
-    sim = Simulation(build_case(cfg), on_frame=[lambda i, t, p: series.append((t, *head_offset(p, dx)))])
+    sample_frame = [lambda i, t, p: series.append((t, *head_offset(p, dx)))] if sample else []
+    sim = Simulation(build_case(cfg), on_frame=sample_frame)
     if det_min is not None and sim.mdbc is not None:
         sim.mdbc.det_min = det_min
     t0 = time.perf_counter()

@@ -123,7 +123,7 @@ class Physics(_Model):
         'artificial viscosity and density diffusion above; the study\'s configuration, default) or "riemann" '
         "(Zhang, Hu & Adams 2017: the pair's pressure and velocity from a linearised Riemann problem along the "
         "line of centres with their low-dissipation limiter; alpha and density_diffusion are then not applied, "
-        "a physical viscosity is; CPU only).",
+        "a physical viscosity is).",
     )
     wall_viscosity: float = Field(
         0.0, ge=0, description="Factor on the viscous term of fluid–wall pairs (artificial, laminar and SPS), as "

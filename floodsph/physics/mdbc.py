@@ -184,6 +184,18 @@ def no_pull_density(rho_bar: float, rho0: float, hydro) -> float:
 
 
 @njit(inline="always", cache=True)
+def floored_wall_density(rho_w: float, a00: float, br0: float, rho0: float, hydro, fallback: int) -> float:
+    """The wall particle's density ρ_w floored [kg/m³]: at ρ0 under the Shepard fallback (DBC's floor), at
+    min(ρ0, :func:`no_pull_density`) of the Shepard mean ρ̄_g = ``br0`` / ``a00`` under the hydrostatic one
+    (both floors are ≤ ρ0, so a ρ_w ≥ ρ0 is kept as it is without evaluating them)."""
+    if rho_w >= rho0:
+        return rho_w
+    if fallback == FALLBACK_HYDROSTATIC and a00 > 0.0:
+        return max(rho_w, min(rho0, no_pull_density(br0 / a00, rho0, hydro)))
+    return rho0
+
+
+@njit(inline="always", cache=True)
 def hydrostatic_mean_density(sum_w: float, sum_p: float, rho0: float, hydro) -> float:
     """ρ(P_w) (eq. 12 inverted) of the kernel mean P_w = ``sum_p`` / ``sum_w`` of the carried pressures; ρ0
     without fluid neighbours (``sum_w`` = 0)."""
@@ -311,10 +323,7 @@ def mdbc_wall(p, pos, vel, rho, mass, kind, ident, cell_start, origin, inv_cell,
             ug = bu0 * inv_s
             wg = bw0 * inv_s
             method = METHOD_SHEPARD
-    rho_floor = rho0
-    if fallback == FALLBACK_HYDROSTATIC and a00 > 0.0:
-        rho_floor = min(rho0, no_pull_density(br0 / a00, rho0, hydro))
-    rho[p] = max(rho_w, rho_floor)
+    rho[p] = floored_wall_density(rho_w, a00, br0, rho0, hydro, fallback)
     if slip == SLIP_NO_SLIP:
         vel[p, 0] = -ug
         vel[p, 1] = -wg
@@ -358,9 +367,8 @@ def mdbc_wall_3d(p, pos, vel, rho, mass, kind, ident, cell_start, origin, inv_ce
     n_nb = corrected_system_3d(pos, vel, rho, mass, kind, cell_start, origin, inv_cell, nx, n1, n2, h, inv_h,
                                alpha_d, fac_grad, xg, a, b)
     rho_w = rho0
-    rho_floor = rho0
-    if fallback == FALLBACK_HYDROSTATIC and a[0, 0] > 0.0:
-        rho_floor = min(rho0, no_pull_density(b[0, 0] / a[0, 0], rho0, hydro))
+    shepard_w = a[0, 0]  # the Shepard sums, before the solution overwrites them
+    shepard_rho = b[0, 0]
     method = solve_corrected_3d(a, b, n_nb, det_min, n_shepard_min)
     if method != METHOD_NONE:
         # ρ_w = ρ_g + ∇ρ_g·(x_w − x_g), with (h∇ρ)·(x_w − x_g)/h (no gradient under Shepard)
@@ -371,7 +379,7 @@ def mdbc_wall_3d(p, pos, vel, rho, mass, kind, ident, cell_start, origin, inv_ce
         if method == METHOD_SHEPARD and fallback == FALLBACK_HYDROSTATIC:
             rho_w = hydrostatic_shepard_3d(pos, rho, mass, kind, cell_start, origin, inv_cell, nx, n1, n2, kern, xg, p,
                                            rho0, hydro)
-    rho[p] = max(rho_w, rho_floor)
+    rho[p] = floored_wall_density(rho_w, shepard_w, shepard_rho, rho0, hydro, fallback)
     if slip == SLIP_NO_SLIP:
         for k in range(3):
             vel[p, k] = -vg[k]
