@@ -55,12 +55,21 @@ def check_dump_target(text: str, name: str) -> Path:
 
 
 def companion_files(name: str) -> list[Path]:
-    """The shipped files the built-in case ``name`` names relative to itself (its SWMM network)."""
+    """The shipped files the built-in case ``name`` names relative to itself (its SWMM network, the data
+    files of its walls and fluid blocks: load.DATA_FILE_FIELDS), as paths relative to its folder."""
     import tomllib
 
-    source = builtin_cases()[name][0]
-    swmm = (tomllib.loads(source.read_text(encoding="utf-8")).get("coupling") or {}).get("swmm")
-    return [source.parent / swmm] if swmm and not Path(swmm).is_absolute() else []
+    from floodsph.config.load import DATA_FILE_FIELDS
+
+    data = tomllib.loads(builtin_cases()[name][0].read_text(encoding="utf-8"))
+    names = [(data.get("coupling") or {}).get("swmm")]
+    for section in ("wall", "fluid"):
+        names += [entry.get(k) for entry in data.get(section, []) if isinstance(entry, dict) for k in DATA_FILE_FIELDS]
+    out: list[Path] = []
+    for n in names:
+        if isinstance(n, str) and not Path(n).is_absolute() and Path(n) not in out:
+            out.append(Path(n))
+    return out
 
 
 def _write_new(path: Path, data: bytes, target: str) -> None:
@@ -89,17 +98,20 @@ def dump_builtin_case(name: str, target: str) -> Path:
     text = builtin_case_text(name)
     path = check_dump_target(target, name)
     companions = []
-    for src in companion_files(name):
-        dst = path.parent / src.name
+    folder = builtin_cases()[name][0].parent
+    for rel in companion_files(name):
+        src, dst = folder / rel, path.parent / rel
         data = src.read_bytes()
         if os.path.lexists(dst):
             if dst.is_file() and dst.read_bytes() == data:
                 continue
-            raise CaseDumpRefused(f"the case needs its network {src.name!r} beside it, but {str(dst)!r} already "
+            raise CaseDumpRefused(f"the case needs its file {str(rel)!r} beside it, but {str(dst)!r} already "
                                   "exists with other content and floodsph never overwrites a file; dump the case "
                                   "into another folder")
         companions.append((dst, data))
     path.parent.mkdir(parents=True, exist_ok=True)
+    for dst, _ in companions:
+        dst.parent.mkdir(parents=True, exist_ok=True)
     written = []
     try:
         for dst, data in companions:

@@ -259,6 +259,7 @@ def load_case_config(
         if isinstance(tsec.get("output_times"), list):
             tsec["output_times"] = [t for t in tsec["output_times"] if not isinstance(t, (int, float)) or t <= t_end]
     cfg = validate_config(data, source=str(path))
+    resolve_data_files(cfg, path.parent, source=str(path))
     if cfg.coupling is not None:  # the network file is relative to the case file
         network = Path(cfg.coupling.swmm).expanduser()
         network = network if network.is_absolute() else path.parent / network
@@ -267,6 +268,41 @@ def load_case_config(
                                     "relative to the case file)")]).with_source(str(path))
         cfg.coupling.swmm = str(network.resolve())
     return cfg
+
+
+#: the fields of [[wall]] and [[fluid]] entries that name a data file (a DEM, a mesh, footprints, a bed
+#: profile), relative to the case file
+DATA_FILE_FIELDS = ("file", "raster")
+
+
+def data_files(cfg: CaseConfig) -> list[tuple[str, str]]:
+    """(field path, file) of every data file the [[wall]] and [[fluid]] entries of ``cfg`` name."""
+    out = []
+    for section in ("wall", "fluid"):
+        for j, entry in enumerate(getattr(cfg, section)):
+            for name in DATA_FILE_FIELDS:
+                value = getattr(entry, name, None)
+                if isinstance(value, str):
+                    out.append((f"{section}[{j}].{name}", value))
+    return out
+
+
+def resolve_data_files(cfg: CaseConfig, base: Path, source: str | None = None) -> None:
+    """Make every data file of ``cfg`` (:data:`DATA_FILE_FIELDS`) absolute, relative to ``base`` (the case
+    file's folder); a missing or non-regular file is a CaseConfigError naming its field."""
+    problems = []
+    for where, value in data_files(cfg):
+        f = Path(value).expanduser()
+        f = f if f.is_absolute() else base / f
+        if not f.is_file():
+            problems.append((where, f"data file {str(f)!r} not found (the path is relative to the case file)"
+                             if not f.exists() else f"{str(f)!r} is not a regular file"))
+            continue
+        section, rest = where.split("[", 1)
+        entry = getattr(cfg, section)[int(rest.split("]", 1)[0])]
+        setattr(entry, where.rsplit(".", 1)[1], str(f.resolve()))
+    if problems:
+        raise CaseConfigError(problems, source=source)
 
 
 def _toml_value(v: Any) -> str:

@@ -29,6 +29,9 @@ class Lattice:
     dx: float
     origin: tuple[float, ...]
     fill: str
+    #: the ground z [m] under horizontal points (n, 2) — the highest surface of the case's terrain walls
+    #: (``WallShape.terrain``), NaN where none lies — or None when the case has no terrain wall (3D only)
+    ground: Callable[[np.ndarray], np.ndarray] | None = None
 
     @property
     def dim(self) -> int:
@@ -36,9 +39,9 @@ class Lattice:
         return len(self.origin)
 
     @classmethod
-    def of(cls, cfg: CaseConfig) -> "Lattice":
-        """The lattice of a validated CaseConfig."""
-        return cls(cfg.particles.dx, tuple(cfg.domain.min), cfg.particles.fill)
+    def of(cls, cfg: CaseConfig, ground: Callable[[np.ndarray], np.ndarray] | None = None) -> "Lattice":
+        """The lattice of a validated CaseConfig (``ground``: see the field; case/shapes/__init__.py)."""
+        return cls(cfg.particles.dx, tuple(cfg.domain.min), cfg.particles.fill, ground)
 
 
 class FluidShape(ABC):
@@ -89,6 +92,9 @@ class WallShape(ABC):
     #: off the lattice of the other walls (a plate, a shell): where two walls meet and either this one or an
     #: earlier one has this flag, the later one leaves out its particles near the earlier one's (build_case)
     joins_by_distance: ClassVar[bool] = False
+    #: a terrain (a DEM, a bed profile): its :meth:`bed_height` is the ground other shapes stand on
+    #: (``Lattice.ground``: footprints are extruded from it, a manhole is placed on it)
+    terrain: ClassVar[bool] = False
 
     def __init__(self, model: Any, lattice: Lattice, layers: int):
         self.model = model  #: the wall's entry of the validated config
@@ -128,6 +134,23 @@ class WallShape(ABC):
         for what a shell loses inside another's interior), without allocating them (budget.py): as the parts
         the budget adds in turn (a shell and its bottom disk; a negative part for what a floorless box leaves
         out), so that the float sum stays the same."""
+
+    def solid_mask(self, pos: np.ndarray) -> np.ndarray:
+        """Mask of the points ``pos`` [m] inside the solid this wall bounds, its band and anything behind it
+        (under a terrain's layers, inside a building's): no water may start there. Default the band."""
+        return self.band_mask(pos)
+
+    def bed_height(self, xy: np.ndarray) -> np.ndarray:
+        """The height z [m] of this wall's upward-facing top surface over the horizontal points ``xy``
+        (n, dim − 1) — what water at rest stands on (a terrain's surface, a plate's or a block's top, a
+        tank's floor) — NaN where it has none (default: none anywhere)."""
+        return np.full(len(xy), np.nan)
+
+    def parts(self, pos: np.ndarray) -> tuple[list[str], np.ndarray]:
+        """(names, index): the named parts of this wall (the buildings of a footprint file, each
+        ``"<wall name>/<value>"``) and, for each particle ``pos`` of this wall, the index of its part in
+        ``names`` (−1: none). Default no parts."""
+        return [], np.full(len(pos), -1, np.int64)
 
     def interior_mask(self, pos: np.ndarray) -> np.ndarray:
         """Mask of the points ``pos`` [m] strictly inside a :attr:`shell`'s interior (none for other shapes)."""
