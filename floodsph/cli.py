@@ -316,9 +316,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     c = sub.add_parser("cases", parents=[common], help="list the built-in cases, or write one out to edit")
     c.add_argument("--dump", metavar="NAME",
-                   help="write the built-in case NAME as a TOML file, comments included, to FILE "
-                        "(never overwritten) or to standard output")
-    c.add_argument("file", nargs="?", metavar="FILE", help="new file for --dump (default: standard output)")
+                   help="write the built-in case NAME as a TOML file, comments included, with the data files "
+                        "it names beside it, to FILE or into a folder as NAME.toml (never overwritten), or the "
+                        "case alone to standard output")
+    c.add_argument("file", nargs="?", metavar="FILE", help="new file, or a folder, for --dump (default: standard "
+                   "output)")
     c.set_defaults(func=_cmd_cases)
 
     pr = sub.add_parser("profile", parents=[common], help="free-surface profile η(x) of a run at a time")

@@ -11,6 +11,7 @@ import h5py
 import pytest
 
 from floodsph.cli import EXIT_BAD_INPUT, EXIT_UNSTABLE, main
+from floodsph.config.dump import builtin_case_text
 from floodsph.config.load import builtin_cases, config_to_toml, load_case_config
 from floodsph.output.gauges import point_columns
 from floodsph.output.writers import read_pvd
@@ -127,8 +128,7 @@ def test_dump_without_file_prints_the_shipped_file(tmp_path, monkeypatch):
         (["cases", "--dump", "no-such-case", "new.toml"], ["'no-such-case' is not a built-in case", "hydrostatic"]),
         (["cases", "--dump", "no-such-case"], ["'no-such-case' is not a built-in case"]),
         (["cases", "--dump", "hydrostatic", "taken.toml"], ["already exists", "never overwrites", "'taken-2.toml'"]),
-        (["cases", "--dump", "hydrostatic", "folder"], ["'folder' is a folder"]),
-        (["cases", "--dump", "hydrostatic", "folder/"], ["is a folder"]),
+        (["cases", "--dump", "inside", "folder"], ["'inside' is not a built-in case"]),
         (["cases", "--dump", "hydrostatic", "taken.toml/new.toml"], ["'taken.toml' is a file, not a folder"]),
         (["cases", "--dump", "hydrostatic", "taken.toml/sub/new.toml"], ["'taken.toml' is a file, not a folder"]),
         (["cases", "new.toml"], ["only written with --dump NAME"]),
@@ -148,6 +148,17 @@ def test_dump_refusals_exit_2_and_touch_nothing(tmp_path, monkeypatch, argv, wor
     for word in words:
         assert word in err
     assert _tree(tmp_path) == before
+
+
+@pytest.mark.parametrize("target", ["folder", "folder/", "new/"])
+def test_dump_into_a_folder_writes_the_case_there_under_its_name_and_refuses_to_overwrite_it(tmp_path, target):
+    (tmp_path / "folder").mkdir()
+    code, _, err = run_cli(["cases", "--dump", "hydrostatic", f"{tmp_path}/{target}"])
+    written = tmp_path / target.rstrip("/") / "hydrostatic.toml"
+    assert code == 0, err
+    assert written.read_text(encoding="utf-8") == builtin_case_text("hydrostatic")
+    code, _, err = run_cli(["cases", "--dump", "hydrostatic", f"{tmp_path}/{target}"])
+    assert code == EXIT_BAD_INPUT and "already exists" in err and "hydrostatic-2.toml" in err
 
 
 def test_dump_refuses_a_dangling_link(tmp_path):

@@ -37,19 +37,19 @@ def free_name_beside(path: Path) -> Path:
 
 
 def check_dump_target(text: str, name: str) -> Path:
-    """The path to write the dump to, or :class:`CaseDumpRefused`: a folder, an existing path, or a
-    path below a file."""
+    """The path to write the dump to, or :class:`CaseDumpRefused`: an existing path, or a path below a file.
+    A folder (an existing one, or a path ending in a separator, created) gets the case as ``<name>.toml``
+    inside it, beside its data files."""
     path = Path(text)
     if text.endswith(("/", "\\")) or path.is_dir():
-        raise CaseDumpRefused(f"{text!r} is a folder; give the path of a new file, e.g. "
-                              f"{str(path / (name + '.toml'))!r}")
+        path = path / f"{name}.toml"
     for parent in path.parents:
         if parent.exists():
             if not parent.is_dir():
                 raise CaseDumpRefused(f"{text!r} cannot be written: {str(parent)!r} is a file, not a folder")
             break
     if os.path.lexists(path):
-        raise CaseDumpRefused(f"{text!r} already exists and floodsph never overwrites a file; "
+        raise CaseDumpRefused(f"{str(path)!r} already exists and floodsph never overwrites a file; "
                               f"choose another name, e.g. {str(free_name_beside(path))!r}")
     return path
 
