@@ -127,3 +127,99 @@ class SiteFrame:
 def raster_rows(values: np.ndarray) -> np.ndarray:
     """A grid array (nx, ny) indexed [ix, iy] in the case frame → raster order (ny, nx), north row first."""
     return np.ascontiguousarray(np.asarray(values)[:, ::-1].T)
+
+
+def swmm_node_coordinates(inp) -> dict[str, tuple[float, float]]:
+    """The [COORDINATES] of a SWMM .inp file: node id → (x, y) in the network's map units (the site CRS, [m]);
+    comment lines (;) and blank lines skipped."""
+    from pathlib import Path
+
+    out, inside = {}, False
+    for raw in Path(inp).read_text(encoding="utf-8", errors="replace").splitlines():
+        line = raw.split(";", 1)[0].strip()
+        if line.startswith("["):
+            inside = line.upper() == "[COORDINATES]"
+        elif inside and line:
+            parts = line.split()
+            try:
+                out[parts[0]] = (float(parts[1]), float(parts[2]))
+            except (IndexError, ValueError):
+                continue
+    return out
+
+
+def unplaced_openings(data: dict) -> list[int]:
+    """Indices of the 3D [[open_boundary]] entries of a parsed case dict with neither ``center`` nor ``start``
+    (a planar opening: radius or half_sizes; a 3-component normal), to be placed at their SWMM node."""
+    out = []
+    for i, o in enumerate(data.get("open_boundary") or []):
+        if (isinstance(o, dict) and "center" not in o and "start" not in o and ("radius" in o or "half_sizes" in o)
+                and isinstance(o.get("normal"), list) and len(o["normal"]) == 3):
+            out.append(i)
+    return out
+
+
+def place_openings_at_nodes(data: dict, case_dir, validate) -> dict:
+    """A parsed case dict with the centre of every :func:`unplaced_openings` entry filled in: the [COORDINATES]
+    (site CRS) of the SWMM node of the [[coupling.manhole]] whose opening it is, shifted into the case frame by
+    the [site] origin (:class:`SiteFrame`), on the ground of the case's terrain walls there (its z).
+
+    ``validate`` turns a dict into a CaseConfig (load.validate_config); the case is validated once with the
+    openings at z = 0 to build its terrain (the ground), then their z is set. Problems are one CaseConfigError
+    naming the fields: an opening no coupled manhole uses, a node without coordinates, a node off the terrain.
+    """
+    import copy
+    from pathlib import Path
+
+    from floodsph.config.errors import CaseConfigError
+
+    todo = unplaced_openings(data)
+    if not todo:
+        return data
+    data = copy.deepcopy(data)
+    coupling = data.get("coupling") if isinstance(data.get("coupling"), dict) else {}
+    manholes = [m for m in coupling.get("manhole") or [] if isinstance(m, dict)]
+    by_opening = {m.get("opening"): (k, m.get("node")) for k, m in enumerate(manholes)}
+    problems, xy = [], {}
+    network = coupling.get("swmm")
+    coords: dict[str, tuple[float, float]] = {}
+    if isinstance(network, str):
+        f = Path(network).expanduser()
+        f = f if f.is_absolute() else Path(case_dir) / f
+        if f.is_file():
+            coords = swmm_node_coordinates(f)
+    site = data.get("site") if isinstance(data.get("site"), dict) else {}
+    frame = SiteFrame(None, site.get("origin", (0.0, 0.0, 0.0)))
+    for i in todo:
+        o = data["open_boundary"][i]
+        if o.get("name") not in by_opening:
+            problems.append((f"open_boundary[{i}].center", "required: a 3D opening without center is placed at the "
+                             "SWMM node of the [[coupling.manhole]] whose opening it is, and none names "
+                             f"{o.get('name')!r}"))
+            continue
+        k, node = by_opening[o.get("name")]
+        if node not in coords:
+            problems.append((f"coupling.manhole[{k}].node", f"node {node!r} has no [COORDINATES] in the SWMM file "
+                             f"{network!r}, so its opening {o.get('name')!r} cannot be placed: give the "
+                             f"open boundary a center"))
+            continue
+        xy[i] = frame.to_case(np.asarray(coords[node], float))
+        o["center"] = [float(xy[i][0]), float(xy[i][1]), 0.0]
+    if problems:
+        raise CaseConfigError(problems)
+    cfg = validate(data)
+    from floodsph.case.shapes import case_lattice
+    from floodsph.config.load import resolve_data_files
+
+    resolve_data_files(cfg, Path(case_dir))
+    ground = case_lattice(cfg).ground
+    for i, p in xy.items():
+        z = float(ground(p[None, :])[0]) if ground is not None else math.nan
+        if not math.isfinite(z):
+            problems.append((f"open_boundary[{i}].center", f"its SWMM node lies at [{p[0]:g}, {p[1]:g}] m in the "
+                             "case frame, where no [[wall]] shape = \"terrain\" gives the ground: give center"))
+        else:
+            data["open_boundary"][i]["center"][2] = z
+    if problems:
+        raise CaseConfigError(problems)
+    return data

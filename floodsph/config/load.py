@@ -258,6 +258,13 @@ def load_case_config(
             maps["interval"] = min(maps["interval"], float(t_end))
         if isinstance(tsec.get("output_times"), list):
             tsec["output_times"] = [t for t in tsec["output_times"] if not isinstance(t, (int, float)) or t <= t_end]
+    try:
+        from floodsph.case.site import place_openings_at_nodes, unplaced_openings  # the site's files place them
+
+        if unplaced_openings(data):
+            data = place_openings_at_nodes(data, path.parent, lambda d: validate_config(d, source=str(path)))
+    except CaseConfigError as exc:
+        raise exc.with_source(str(path)) from None
     cfg = validate_config(data, source=str(path))
     resolve_data_files(cfg, path.parent, source=str(path))
     if cfg.coupling is not None:  # the network file is relative to the case file

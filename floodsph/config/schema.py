@@ -782,8 +782,10 @@ class OpenBoundary(_Model):
         'normal chooses the direction; set by [[coupling.manhole]] when coupled).')
     start: Vec | None = Field(None, description="2D: first end point of the boundary segment in m (required in 2D).")
     end: Vec | None = Field(None, description="2D: second end point in m (≠ start).")
-    center: Vec | None = Field(None, description="3D: centre [x, y, z] of the planar opening in m (required in 3D, "
-                               "with radius or half_sizes).")
+    center: Vec | None = Field(None, description="3D: centre [x, y, z] of the planar opening in m (with radius or "
+                               "half_sizes; required in 3D unless it is a [[coupling.manhole]]'s opening, which "
+                               "without it is placed at its SWMM node's [COORDINATES], site CRS, on the ground of "
+                               "the terrain walls).")
     radius: float | None = Field(None, gt=0, description="3D: a disk of this radius in m (> 0).")
     half_sizes: Annotated[list[float], Field(min_length=2, max_length=2)] | None = Field(
         None, description="3D: a rectangle of these half-sizes [a, b] in m (> 0) along its two in-plane axes: "
@@ -829,7 +831,8 @@ class OpenBoundary(_Model):
         else:
             if self.start is None or self.end is None:
                 raise CaseConfigError([("start", "required: a segment start and end (2D), or a planar opening's "
-                                        "center with radius or half_sizes (3D)")])
+                                        "center with radius or half_sizes (3D; without center, a coupled manhole's "
+                                        "opening is placed at its SWMM node's [COORDINATES] on the terrain)")])
             if self.radius is not None or self.half_sizes is not None:
                 raise CaseConfigError([("radius", "radius and half_sizes belong to a planar opening (center, 3D)")])
             if len(self.end) != len(self.start) or len(self.normal) != len(self.start):
