@@ -258,6 +258,7 @@ def load_case_config(
             maps["interval"] = min(maps["interval"], float(t_end))
         if isinstance(tsec.get("output_times"), list):
             tsec["output_times"] = [t for t in tsec["output_times"] if not isinstance(t, (int, float)) or t <= t_end]
+    absolute_data_files(data, path.parent)  # before validation: a mesh's bounds are checked on the file itself
     cfg = validate_config(data, source=str(path))
     resolve_data_files(cfg, path.parent, source=str(path))
     if cfg.coupling is not None:  # the network file is relative to the case file
@@ -285,6 +286,21 @@ def data_files(cfg: CaseConfig) -> list[tuple[str, str]]:
                 if isinstance(value, str):
                     out.append((f"{section}[{j}].{name}", value))
     return out
+
+
+def absolute_data_files(data: dict[str, Any], base: Path) -> None:
+    """Make the data files (:data:`DATA_FILE_FIELDS`) of the parsed [[wall]] and [[fluid]] tables ``data``
+    absolute, relative to ``base`` (the case file's folder), before validation: a shape whose validation reads
+    its file (a mesh's bounds, case/shapes/mesh.py) finds it wherever floodsph runs from. Anything that is not
+    a table or a string is left to the validation to report."""
+    for section in ("wall", "fluid"):
+        entries = data.get(section)
+        for entry in entries if isinstance(entries, list) else ():
+            for name in DATA_FILE_FIELDS:
+                value = entry.get(name) if isinstance(entry, dict) else None
+                if isinstance(value, str) and value:
+                    f = Path(value).expanduser()
+                    entry[name] = str(f if f.is_absolute() else base / f)
 
 
 def resolve_data_files(cfg: CaseConfig, base: Path, source: str | None = None) -> None:
