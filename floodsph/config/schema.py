@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from typing import Annotated, Literal, Union
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationInfo, field_validator, model_validator
 
 from floodsph.config import consistency
 from floodsph.config.errors import CaseConfigError
@@ -301,6 +301,77 @@ class FluidCylinder(_Fluid):
         return [x - r, y - r, self.z_min], [x + r, y + r, self.z_max]
 
 
+class _MeshGeometry(_Model):
+    """The solid inside a closed triangle mesh read from a file (3D), placed in the case frame: x_case =
+    scale·x_file + translate, then less the [site] origin when georeferenced (floodsph/case/shapes/mesh.py reads,
+    checks and places it, once per file and placement)."""
+
+    file: str = Field(min_length=1, description="The mesh file: STL, OBJ or PLY (read by trimesh), relative to the "
+                      "case file; a closed (watertight) surface wound outward, the solid its inside (required).")
+    scale: float = Field(1.0, gt=0, description="Factor on the file's coordinates, applied first (default 1; > 0): "
+                         "0.001 for a mesh drawn in mm.")
+    translate: Annotated[list[float], Field(min_length=3, max_length=3)] = Field(
+        default_factory=lambda: [0.0, 0.0, 0.0], description="Shift [x, y, z] in m added after the scale (default "
+        "[0, 0, 0]).")
+    georeferenced: bool = Field(False, description="The mesh (after scale and translate) is in the site CRS: the "
+                                "[site] origin is subtracted to place it in the case frame (default false; true "
+                                "needs [site]). A binary STL holds single-precision coordinates, centimetres apart "
+                                "at national-grid values: give a mesh in site coordinates as OBJ.")
+    _site_origin: tuple[float, ...] = PrivateAttr((0.0, 0.0, 0.0))
+
+    @model_validator(mode="after")
+    def _closed(self) -> "_MeshGeometry":
+        from floodsph.case.shapes.mesh import read_mesh
+
+        read_mesh(self.file)  # a missing, unreadable or open mesh is refused on ``file``
+        return self
+
+    def place_in(self, site: Site | None) -> list[tuple[str, str]]:
+        """Place a georeferenced mesh by the case's [site] (None: none; floodsph/case/site.py SiteFrame holds
+        the shift); the problems as (field, message)."""
+        from floodsph.case.site import SiteFrame
+
+        if not self.georeferenced:
+            return []
+        if site is None:
+            return [("georeferenced", "true needs a [site] section: its origin places the mesh in the case frame")]
+        self._site_origin = tuple(float(c) for c in SiteFrame(origin=site.origin).origin)
+        return []
+
+    def mesh(self):
+        """The mesh placed in the case frame (a shared trimesh.Trimesh: not to be modified)."""
+        from floodsph.case.shapes.mesh import placed_mesh
+
+        return placed_mesh(self.file, self.scale, self.translate, self._site_origin)
+
+    def bounds(self) -> tuple[list[float], list[float]]:
+        """Bounding box (lower, upper corner) in m of the placed mesh."""
+        lo, hi = self.mesh().bounds
+        return [float(c) for c in lo], [float(c) for c in hi]
+
+
+class FluidMesh(_Fluid, _MeshGeometry):
+    """[[fluid]] shape = "mesh": water filling a closed triangle mesh (3D), on the global lattice; the top of the
+    mesh is the water surface."""
+
+    shape: Literal["mesh"] = Field(description='"mesh".')
+
+    @model_validator(mode="after")
+    def _level(self) -> "FluidMesh":
+        """_Fluid's check of water_level against the top, for a georeferenced mesh once it is placed (place_in)."""
+        return self if self.georeferenced else _Fluid._level(self)
+
+    def place_in(self, site: Site | None) -> list[tuple[str, str]]:
+        problems = _MeshGeometry.place_in(self, site)
+        if problems or not self.georeferenced:
+            return problems
+        try:
+            _Fluid._level(self)
+        except CaseConfigError as exc:
+            return exc.problems
+        return []
+
+
 AXES = ("x", "y", "z")
 
 
@@ -547,6 +618,13 @@ class WallPipe(_Wall, _PipeGeometry):
     out its particles inside the other's interior, so the water passes."""
 
     shape: Literal["pipe"] = Field(description='"pipe".')
+
+
+class WallMesh(_Wall, _MeshGeometry):
+    """[[wall]] shape = "mesh": the solid inside a closed triangle mesh (3D), fluid outside it: a building or a
+    pier from a model. Its particles are the global lattice points within ``layers``·dx inside its surface."""
+
+    shape: Literal["mesh"] = Field(description='"mesh".')
 
 
 WALL_CONDITIONS = ("dbc", "mdbc")
@@ -986,11 +1064,12 @@ class Output(_Model):
         0.5, gt=0, lt=1, description="Fluid fraction defining the free surface (default 0.5, in (0, 1)).")
 
 
-FluidBlock = Annotated[Union[FluidBox, FluidPolygon, FluidCylinder, FluidPipe], Field(discriminator="shape")]
-Wall = Annotated[Union[WallBox, WallSegment, WallBlock, WallPlate, WallCylinder, WallPipe],
+FluidBlock = Annotated[Union[FluidBox, FluidPolygon, FluidCylinder, FluidPipe, FluidMesh],
+                       Field(discriminator="shape")]
+Wall = Annotated[Union[WallBox, WallSegment, WallBlock, WallPlate, WallCylinder, WallPipe, WallMesh],
                  Field(discriminator="shape")]
 #: the shapes that need a 3D domain
-THREE_D_SHAPES = (FluidCylinder, FluidPipe, WallPlate, WallCylinder, WallPipe)
+THREE_D_SHAPES = (FluidCylinder, FluidPipe, WallPlate, WallCylinder, WallPipe, FluidMesh, WallMesh)
 Gauge = Annotated[Union[SurfaceGauge, PointGauge, PressureSensor], Field(discriminator="kind")]
 
 
@@ -1073,7 +1152,9 @@ class CaseConfig(_Model):
             # measured better in both dimensions (docs/three-d.md, "Wall condition in 3D"); 2D keeps the Shepard
             # fallback its validation report was made with until that is rerun
             self.walls.fallback = "hydrostatic"
-        problems = _problems(self) + map_problems(self)
+        problems = [p for s in ("fluid", "wall") for j, e in enumerate(getattr(self, s)) if isinstance(e, _MeshGeometry)
+                    for p in CaseConfigError(e.place_in(self.site)).prefixed((s, j))]  # a georeferenced mesh
+        problems = problems or _problems(self) + map_problems(self)
         if problems:
             raise CaseConfigError(problems)
         return self
