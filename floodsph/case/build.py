@@ -61,6 +61,11 @@ class Case:
     wall_ghosts: WallGhosts | None = None  #: mDBC ghost nodes by particle id (None with DBC walls)
     #: by particle id: the index of the [[wall]] entry a wall particle belongs to, −1 for every other id
     wall_owner: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    #: by particle id: the index in ``part_names`` of the named part (a building of a footprint wall) a wall
+    #: particle belongs to, −1 for every other id (WallShape.parts)
+    wall_part: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    #: the named parts of every wall, "<wall name>/<value>", in wall order
+    part_names: list[str] = field(default_factory=list)
 
 
 def resolve_zone(cfg: CaseConfig, i: int, B: float, wave_speed: float = 0.0) -> OpenBoundaryZone:
@@ -113,6 +118,19 @@ def _in_wall(walls: list[WallShape], j: int, pos: np.ndarray) -> np.ndarray:
             if k != j and other.shell:
                 inside &= ~other.interior_mask(pos)
     return inside
+
+
+def _wall_parts(wall_shapes: list[WallShape], pos: np.ndarray, owner: np.ndarray) -> tuple[np.ndarray, list[str]]:
+    """(part index of each wall particle ``pos`` into the names, −1: none; every wall's part names, in wall
+    order): :meth:`WallShape.parts` of each wall over its particles (``owner``: their wall's index)."""
+    part = np.full(len(pos), -1, np.int64)
+    names: list[str] = []
+    for j, w in enumerate(wall_shapes):
+        mine = np.flatnonzero(owner == j)
+        own_names, index = w.parts(pos[mine])
+        part[mine] = np.where(index >= 0, index + len(names), -1)
+        names += own_names
+    return part, names
 
 
 def _check(cfg: CaseConfig, fluid_shapes: list[FluidShape], wall_shapes: list[WallShape], fluids: list[np.ndarray],
@@ -275,5 +293,9 @@ def build_case(cfg: CaseConfig) -> Case:
         ghosts = WallGhosts(node, normal)  # ids 0..n-1 are the rows: the walls are nf..nf+nw-1
     wall_owner = np.full(n, -1, np.int64)
     wall_owner[nf:nf + nw] = owner_w
+    part_w, part_names = _wall_parts(wall_shapes, wall_pos, owner_w)
+    wall_part = np.full(n, -1, np.int64)
+    wall_part[nf:nf + nw] = part_w
     return Case(cfg, particles, const, np.asarray(cfg.domain.min, float), np.asarray(cfg.domain.max, float),
-                depth_max, zones, lattice_warnings + consistency.warnings_of(cfg), ghosts, wall_owner)
+                depth_max, zones, lattice_warnings + consistency.warnings_of(cfg), ghosts, wall_owner, wall_part,
+                part_names)

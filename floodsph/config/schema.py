@@ -549,6 +549,41 @@ class WallPipe(_Wall, _PipeGeometry):
     shape: Literal["pipe"] = Field(description='"pipe".')
 
 
+class WallFootprints(_Wall):
+    """[[wall]] shape = "footprints": buildings (3D) from a file of footprint polygons (GeoJSON; Shapefile or
+    GeoPackage with pyogrio), each extruded from below the terrain to a flat roof, its outer layers filled,
+    fluid outside; holes (courtyards) are kept. Coordinates: the site CRS with a [site] (a file in another CRS
+    is reprojected), the case frame without (floodsph/case/shapes/footprints.py)."""
+
+    shape: Literal["footprints"] = Field(description='"footprints".')
+    file: str = Field(min_length=1, description="The footprint file (relative to the case file): GeoJSON "
+                      "(.geojson, .json), or a Shapefile / GeoPackage where pyogrio is installed. Polygons and "
+                      "MultiPolygons; a GeoJSON without a crs member is taken in the site CRS ([site]), or in "
+                      "the case frame without [site].")
+    height: float | None = Field(None, gt=0, description="Height of every building above the ground in m "
+                                 "(> 0; give this or height_property).")
+    height_property: str | None = Field(None, min_length=1, description="The feature property holding each "
+                                        "building's height above the ground in m (> 0; give this or height).")
+    name_property: str | None = Field(None, min_length=1, description="The feature property naming each "
+                                      "building (unique values; letters, digits, _ . + -): each is then its own "
+                                      'part "<wall name>/<value>", whose load a [[force]] with walls = '
+                                      '["<wall name>/*"] records (needs the wall\'s name; default none).')
+    base: float | None = Field(None, description="Bottom of the buildings in m (case frame; required without a "
+                               "terrain wall, then roof = base + height; with a terrain the buildings stand "
+                               "on it and reach layers·dx into it, so leave base out).")
+
+    @model_validator(mode="after")
+    def _height(self) -> "WallFootprints":
+        if (self.height is None) == (self.height_property is None):
+            raise CaseConfigError([("height", "give either height (m, every building) or height_property (the "
+                                    "feature property holding each building's height), not "
+                                    + ("both" if self.height is not None else "neither"))])
+        if self.name_property is not None and self.name is None:
+            raise CaseConfigError([("name_property", "names the buildings \"<wall name>/<value>\": give the wall "
+                                    "a name")])
+        return self
+
+
 WALL_CONDITIONS = ("dbc", "mdbc")
 WALL_SLIP_MODES = ("zero", "no_slip", "free_slip")
 WALL_FALLBACKS = ("hydrostatic", "shepard")
@@ -647,14 +682,27 @@ class PressureSensor(_Model):
         return self
 
 
+#: a [[force]] walls item "<wall name>/*": one load per named part (building) of that wall
+EACH_PART = "/*"
+
+
 class Force(_Model):
     """[[force]]: the force and moment of the fluid on named [[wall]]s (docs/loads.md), sampled with the
-    gauges, written to forces/<name>.csv."""
+    gauges, written to forces/<name>.csv; or, with walls = ["<wall name>/*"], on each building of a footprint
+    wall, written to forces/<wall name>/<building>.csv."""
 
     name: str = Field(pattern=GAUGE_NAME_PATTERN, description="Unique name (letters, digits, _ . + -; it names "
-                      "the CSV file forces/<name>.csv).")
+                      "the CSV file forces/<name>.csv, unless the entry lists \"<wall>/*\" walls).")
     walls: list[str] = Field(min_length=1, description="Names of the [[wall]] entries whose particles' load is "
-                             "summed (at least one).")
+                             "summed (at least one); or \"<wall name>/*\" items: one load per named building of "
+                             "that footprint wall (its name_property), each in forces/<wall name>/<value>.csv and "
+                             "none under the entry's own name (an entry lists whole walls or \"/*\" items, not "
+                             "both).")
+
+    def per_part_walls(self) -> list[str]:
+        """The wall names of the entry's "<wall name>/*" items: one load per part of each (none: one load
+        on all its walls)."""
+        return [w[: -len(EACH_PART)] for w in self.walls if w.endswith(EACH_PART)]
     moment_point: Vec | None = Field(None, description="Point the moment is taken about, in m (default the "
                                      "origin).")
 
@@ -987,10 +1035,10 @@ class Output(_Model):
 
 
 FluidBlock = Annotated[Union[FluidBox, FluidPolygon, FluidCylinder, FluidPipe], Field(discriminator="shape")]
-Wall = Annotated[Union[WallBox, WallSegment, WallBlock, WallPlate, WallCylinder, WallPipe],
+Wall = Annotated[Union[WallBox, WallSegment, WallBlock, WallPlate, WallCylinder, WallPipe, WallFootprints],
                  Field(discriminator="shape")]
 #: the shapes that need a 3D domain
-THREE_D_SHAPES = (FluidCylinder, FluidPipe, WallPlate, WallCylinder, WallPipe)
+THREE_D_SHAPES = (FluidCylinder, FluidPipe, WallPlate, WallCylinder, WallPipe, WallFootprints)
 Gauge = Annotated[Union[SurfaceGauge, PointGauge, PressureSensor], Field(discriminator="kind")]
 
 
@@ -1205,11 +1253,27 @@ def _force_problems(cfg: CaseConfig) -> list[tuple[str, str]]:
             first[w.name] = j
     out += _duplicate_names(cfg.force, "force")
     names = [w.name for w in cfg.wall if w.name is not None]
+    by_name = {w.name: w for w in cfg.wall if w.name is not None}
+    per_part: dict[str, int] = {}  # a "<wall>/*" item → the first entry listing it (its CSVs are that entry's)
     for k, f in enumerate(cfg.force):
-        for i, w in enumerate(f.walls):
+        whole = [w for w in f.walls if not w.endswith(EACH_PART)]
+        for i, item in enumerate(f.walls):
+            p, w = f"force[{k}].walls[{i}]", item.removesuffix(EACH_PART)
             if w not in names:
-                out.append((f"force[{k}].walls[{i}]", f"{w!r} is not the name of a [[wall]] (named walls: "
+                out.append((p, f"{w!r} is not the name of a [[wall]] (named walls: "
                             f"{names or 'none: give the wall entries a name'})"))
+            elif item == w:
+                continue
+            elif whole:
+                out.append((p, f"{item!r} writes one CSV per building: list it in a [[force]] of its own, not "
+                            f"with the whole walls {whole}"))
+            elif getattr(by_name[w], "name_property", None) is None:  # only a footprint wall names parts
+                out.append((p, f"wall {w!r} has no named parts: \"{item}\" needs a footprints wall with a "
+                            "name_property (its buildings' names)"))
+            elif item in per_part:
+                out.append((p, f"{item!r} is also listed by force[{per_part[item]}] (each building has one CSV)"))
+            else:
+                per_part[item] = k
     return out
 
 

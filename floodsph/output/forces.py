@@ -20,7 +20,8 @@ FORCE_COLUMNS = {2: ["time_s", "fx_n", "fz_n", "my_nm"],
 
 
 def force_csv(name: str) -> str:
-    """The run-folder path of the CSV of the [[force]] ``name``."""
+    """The run-folder path of the CSV of a load: a [[force]] ``name`` → forces/<name>.csv; a building's
+    part name "<wall name>/<value>" (a [[force]] with walls = ["<wall name>/*"]) → forces/<wall name>/<value>.csv."""
     return f"{FORCES_DIR}/{name}.csv"
 
 
@@ -34,17 +35,42 @@ def moments(pos: np.ndarray, force: np.ndarray, point: np.ndarray) -> np.ndarray
 
 
 class _Load:
-    def __init__(self, spec, walls: list, dim: int):
-        self.name = spec.name
-        self.walls = [j for j, w in enumerate(walls) if w.name in spec.walls]
+    """One CSV's load: the particles of the [[wall]] indices ``walls`` and of the named parts ``parts`` (indices
+    into Case.part_names); ``name`` is its CSV's (:func:`force_csv`), ``what`` says what it sums."""
+
+    def __init__(self, spec, name: str, walls: list[int], parts: list[int], what: str, dim: int):
+        self.name = name
+        self.walls, self.parts = walls, parts
         self.point = np.asarray(spec.moment_point if spec.moment_point is not None else [0.0] * dim, float)
         self.columns = FORCE_COLUMNS[dim]
         at = ", ".join(f"{c:g}" for c in self.point)
         width = " per metre of width" if dim == 2 else ""
-        self.comment = (f"# floodsph force {self.name}: the fluid's load on the walls {', '.join(spec.walls)}; time "
+        self.comment = (f"# floodsph force {self.name}: the fluid's load on {what}; time "
                         f"[s], force [N{width}], moment about ({at}) m [N m{width}] (pressure and viscous pair "
                         "terms of the momentum equation, received by the wall particles)")
         self.series = Series(self.comment, self.columns)
+
+    def mask(self, owner: np.ndarray, part: np.ndarray) -> np.ndarray:
+        """Which of the particles with walls ``owner`` and parts ``part`` this load sums."""
+        return np.isin(owner, self.walls) | np.isin(part, self.parts)
+
+
+def loads_of(spec, walls: list, part_names: list[str], dim: int) -> list[_Load]:
+    """The loads of one [[force]] ``spec``: one on all its walls (its CSV forces/<name>.csv), or, with
+    "<wall name>/*" items, one per named part of each such wall (forces/<wall name>/<value>.csv)."""
+    each = spec.per_part_walls()
+    if not each:
+        return [_Load(spec, spec.name, [j for j, w in enumerate(walls) if w.name in spec.walls], [],
+                      f"the walls {', '.join(spec.walls)}", dim)]
+    return [_Load(spec, part, [], [k], f"building {part} ([[force]] {spec.name})", dim)
+            for wall in each for k, part in enumerate(part_names) if part.startswith(wall + "/")]
+
+
+def _by_id(values: np.ndarray, ident: np.ndarray) -> np.ndarray:
+    """``values`` [ident] for the particle ids ``ident``, −1 for an id past its end (a particle added later)."""
+    if values.size == 0:
+        return np.full(len(ident), -1, np.int64)
+    return np.where(ident < values.size, values[np.minimum(ident, values.size - 1)], -1)
 
 
 class ForceRecorder:
@@ -54,7 +80,9 @@ class ForceRecorder:
     At a sample the wall particles of the named walls (``case.wall_owner``, by particle id) receive the
     force of :func:`floodsph.physics.wall_loads.wall_forces`, on a
     :class:`~floodsph.sampling.snapshot.SortedSnapshot` of the state; each entry sums it over its walls,
-    and the moment of each particle's force about ``moment_point``. ``resume``: the rows before the
+    and the moment of each particle's force about ``moment_point``. An entry with "<wall name>/*" items
+    sums it per building instead (``case.wall_part``, ``case.part_names``): one CSV
+    forces/<wall name>/<value>.csv each, none under its own name. ``resume``: the rows before the
     resume time are kept. :meth:`summary` gives the peaks of every column (the ``"forces"`` entry of
     summary.json).
     """
@@ -68,12 +96,18 @@ class ForceRecorder:
         self.snapshot = snapshot
         self.consts = pair_constants(case.constants)
         self.owner = np.asarray(case.wall_owner, np.int64)
-        self.loads = [_Load(f, cfg.wall, self.dim) for f in cfg.force]
-        self._walls_wanted = sorted({j for load in self.loads for j in load.walls})  #: [[wall]] indices summed
+        self.part = np.asarray(getattr(case, "wall_part", np.zeros(0, np.int64)), np.int64)
+        part_names = list(getattr(case, "part_names", []))
+        self.loads = [load for f in cfg.force for load in loads_of(f, cfg.wall, part_names, self.dim)]
+        #: [[wall]] indices summed, whole or by part (the wall of each part: the name before its "/")
+        wall_of = {w.name: j for j, w in enumerate(cfg.wall) if w.name is not None}
+        self._walls_wanted = sorted({j for load in self.loads for j in load.walls}
+                                    | {wall_of[part_names[k].split("/", 1)[0]] for load in self.loads
+                                       for k in load.parts})
         self._tau = np.zeros((0, 3 if self.dim == 2 else 6))
         self._unwritten = False
-        if self.loads:
-            self.dir.mkdir(parents=True, exist_ok=True)
+        for load in self.loads:  # forces/, and forces/<wall name>/ for the buildings
+            self.path(load.name).parent.mkdir(parents=True, exist_ok=True)
         if resume:
             for load in self.loads:
                 load.series.load(self.path(load.name))
@@ -90,15 +124,16 @@ class ForceRecorder:
         p = snap.particles
         n = p.n
         ident = p.ident[:n]
-        owner = np.where(ident < self.owner.size, self.owner[np.minimum(ident, self.owner.size - 1)], -1)
+        owner = _by_id(self.owner, ident)
         owner[p.kind[:n] != KIND_WALL] = -1
         walls = np.flatnonzero(np.isin(owner, self._walls_wanted))
+        part = _by_id(self.part, ident[walls])
         state = snap.rate_state(self._sps_tau(snap))
         force = np.zeros((len(walls), self.dim))
         wall_forces(state, walls, snap.cell_list.as_tuple(), self.consts, force)
         out = {}
         for load in self.loads:
-            mine = np.isin(owner[walls], load.walls)
+            mine = load.mask(owner[walls], part)
             f = force[mine]
             row = [float(time), *(float(v) for v in f.sum(axis=0)),
                    *(float(v) for v in moments(p.pos[walls[mine]], f, load.point))]

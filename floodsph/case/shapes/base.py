@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 import numpy as np
 
 if TYPE_CHECKING:
+    from floodsph.case.site import SiteFrame
     from floodsph.config.schema import CaseConfig
 
 
@@ -32,6 +33,9 @@ class Lattice:
     #: the ground z [m] under horizontal points (n, 2) — the highest surface of the case's terrain walls
     #: (``WallShape.terrain``), NaN where none lies — or None when the case has no terrain wall (3D only)
     ground: Callable[[np.ndarray], np.ndarray] | None = None
+    #: the case's [site] frame (floodsph.case.site.SiteFrame: its CRS and the case origin in it), through which
+    #: a shape places data given in site or other CRS coordinates (footprints); None without a [site] section
+    site: SiteFrame | None = None
 
     @property
     def dim(self) -> int:
@@ -40,8 +44,12 @@ class Lattice:
 
     @classmethod
     def of(cls, cfg: CaseConfig, ground: Callable[[np.ndarray], np.ndarray] | None = None) -> "Lattice":
-        """The lattice of a validated CaseConfig (``ground``: see the field; case/shapes/__init__.py)."""
-        return cls(cfg.particles.dx, tuple(cfg.domain.min), cfg.particles.fill, ground)
+        """The lattice of a validated CaseConfig (``ground``: see the field; case/shapes/__init__.py), with
+        its [site] frame."""
+        from floodsph.case.site import SiteFrame
+
+        site = SiteFrame.from_config(cfg) if cfg.site is not None else None
+        return cls(cfg.particles.dx, tuple(cfg.domain.min), cfg.particles.fill, ground, site)
 
 
 class FluidShape(ABC):
