@@ -207,6 +207,27 @@ def test_footprints_in_the_site_crs_or_reprojected_from_another_land_on_the_same
     assert err.value.problems[0][0] == "file" and "[site]" in err.value.problems[0][1]
 
 
+def test_a_geopackage_in_the_site_crs_read_through_pyogrio_gives_the_outlines_and_properties_of_the_geojson(
+        tmp_path):
+    """Where pyogrio is installed: the three buildings written to a GeoPackage in the site CRS (EPSG:32633,
+    origin (500000, 5000000)) make the same particles and parts as the GeoJSON in the case frame."""
+    pyogrio = pytest.importorskip("pyogrio")
+    import shapely
+    from shapely.geometry import Polygon
+
+    polygons = [Polygon([(500000.0 + x, 5000000.0 + y) for x, y in RINGS[n][0]],
+                        [[(500000.0 + x, 5000000.0 + y) for x, y in hole] for hole in RINGS[n][1:]]) for n in RINGS]
+    gpkg = str(tmp_path / "buildings.gpkg")
+    pyogrio.raw.write(gpkg, shapely.to_wkb(polygons), [np.array(list(RINGS)), np.array([HEIGHTS[n] for n in RINGS])],
+                      ["id", "height"], geometry_type="Polygon", crs="EPSG:32633")
+    site = SiteFrame("EPSG:32633", (500000.0, 5000000.0, 0.0))
+    from_gpkg = _wall(gpkg, _flat(site=site), base=0.0)
+    from_geojson = _wall(_buildings(tmp_path), _flat(), base=0.0)
+    pos = from_gpkg.positions()
+    np.testing.assert_allclose(_sorted(pos), _sorted(from_geojson.positions()), atol=1e-9)
+    assert from_gpkg.parts(pos)[0] == ["b/A", "b/B", "b/C"]
+
+
 # ------------------------------------------------------------------------------------------- in a case
 
 
@@ -257,18 +278,17 @@ def test_bad_footprints_in_the_file_are_refused_naming_the_field_the_feature_and
     assert any(p == field and words in m and file in m for p, m in err.value.problems), err.value.problems
 
 
-def test_a_footprint_file_other_than_geojson_without_pyogrio_is_refused_naming_file(tmp_path):
-    pytest.importorskip("shapely")
-    try:
-        import pyogrio  # noqa: F401
-        pytest.skip("pyogrio is installed")
-    except ImportError:
-        pass
+def test_a_footprint_file_other_than_geojson_without_pyogrio_is_refused_naming_file(tmp_path, monkeypatch):
+    """A Shapefile where pyogrio cannot be imported (it is made so here, installed or not)."""
+    import sys
+
+    monkeypatch.setitem(sys.modules, "pyogrio", None)  # import pyogrio then raises ImportError
+    monkeypatch.setitem(sys.modules, "pyogrio.raw", None)
     shp = tmp_path / "buildings.shp"
     shp.write_bytes(b"")
     with pytest.raises(CaseConfigError) as err:
         validate_config(_case(str(shp)))
-    assert any(p == "file" and "pyogrio" in m for p, m in err.value.problems), err.value.problems
+    assert any(p == "file" and "pyogrio" in m and str(shp) in m for p, m in err.value.problems), err.value.problems
 
 
 def test_per_building_forces_need_a_footprint_wall_with_named_buildings(tmp_path):
