@@ -326,11 +326,12 @@ class FootprintsWall(WallShape):
         """Every footprint polygon extruded (module docstring), in file order."""
         m, lat, path = self.model, self.lattice, self.model.file
         if lat.ground is None and m.base is None:
-            raise _problem("base", path, "required without a terrain wall: the height z [m] the buildings stand on "
-                           "(their roofs are at base + height)")
+            raise CaseConfigError([("base", f"required without a terrain wall: the height z [m] the buildings of "
+                                    f"{path} stand on (their roofs are at base + height)")])
         if lat.ground is not None and m.base is not None:
-            raise _problem("base", path, "the buildings stand on the case's terrain (from its lowest ground under "
-                           "each, less the wall layers, to its highest plus the height): leave base out")
+            raise CaseConfigError([("base", f"the buildings of {path} stand on the case's terrain (from its lowest "
+                                    "ground under each, less the wall layers, to its highest plus the height): "
+                                    "leave base out")])
         heights = building_heights(self._features, m, path)
         _ = self.part_names  # the names are checked with the heights, before any geometry
         out = []
