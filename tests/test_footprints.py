@@ -250,8 +250,8 @@ def _case(file: str, **wall) -> dict:
     ({"height_property": None}, "wall[1].height", "either height"),
     ({"height": 0.3}, "wall[1].height", "not both"),
     ({"name": None}, "wall[1].name_property", "give the wall a name"),
-    ({"base": None}, "base", "required without a terrain wall"),
-    ({"height_property": "storeys"}, "height_property", "no property 'storeys'"),
+    ({"base": None}, "wall[1].base", "required without a terrain wall"),
+    ({"height_property": "storeys"}, "wall[1].height_property", "no property 'storeys'"),
 ])
 def test_bad_footprint_entries_are_refused_naming_the_field(tmp_path, change, field, words):
     case = _case(_buildings(tmp_path))
@@ -262,13 +262,14 @@ def test_bad_footprint_entries_are_refused_naming_the_field(tmp_path, change, fi
 
 
 @pytest.mark.parametrize("features, field, words", [
-    ([_feature("A", RINGS["A"], height=0.3), _feature("B", RINGS["B"])], "height_property", "feature 1 has no"),
-    ([_feature("A", RINGS["A"], height=-1.0)], "height_property", "not a height"),
-    ([_feature("A", RINGS["A"], height=0.3), _feature("A", RINGS["B"], height=0.3)], "name_property",
+    ([_feature("A", RINGS["A"], height=0.3), _feature("B", RINGS["B"])], "wall[1].height_property",
+     "feature 1 has no"),
+    ([_feature("A", RINGS["A"], height=-1.0)], "wall[1].height_property", "not a height"),
+    ([_feature("A", RINGS["A"], height=0.3), _feature("A", RINGS["B"], height=0.3)], "wall[1].name_property",
      "the same id 'A'"),
-    ([_feature("A B", RINGS["A"], height=0.3)], "name_property", "no spaces"),
+    ([_feature("A B", RINGS["A"], height=0.3)], "wall[1].name_property", "no spaces"),
     ([{"type": "Feature", "properties": {"id": "P", "height": 1.0},
-       "geometry": {"type": "Point", "coordinates": [0.5, 0.5]}}], "file", "not a Polygon"),
+       "geometry": {"type": "Point", "coordinates": [0.5, 0.5]}}], "wall[1].file", "not a Polygon"),
 ])
 def test_bad_footprints_in_the_file_are_refused_naming_the_field_the_feature_and_the_file(tmp_path, features, field,
                                                                                           words):
@@ -288,7 +289,8 @@ def test_a_footprint_file_other_than_geojson_without_pyogrio_is_refused_naming_f
     shp.write_bytes(b"")
     with pytest.raises(CaseConfigError) as err:
         validate_config(_case(str(shp)))
-    assert any(p == "file" and "pyogrio" in m and str(shp) in m for p, m in err.value.problems), err.value.problems
+    assert any(p == "wall[1].file" and "pyogrio" in m and str(shp) in m for p, m in err.value.problems), \
+        err.value.problems
 
 
 def test_per_building_forces_need_a_footprint_wall_with_named_buildings(tmp_path):

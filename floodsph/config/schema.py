@@ -1232,8 +1232,6 @@ def thin_layers(layers: int, dx: float, h: float) -> str | None:
 
 def _problems(cfg: CaseConfig) -> list[tuple[str, str]]:
     """Checks that need more than one section: dimensions, domain containment, names."""
-    from floodsph.case.shapes import wall_shape  # the wall bands' geometry
-
     d, dom, out = cfg.dim, cfg.domain, []
     domain_txt = f"{_fmt(dom.min)}–{_fmt(dom.max)}"
 
@@ -1298,7 +1296,7 @@ def _problems(cfg: CaseConfig) -> list[tuple[str, str]]:
                 ok = False
         if w.layers is not None and (why := thin_layers(w.layers, cfg.particles.dx, cfg.h)):
             out.append((f"{p}.layers", why + " (a thinner wall lets particles near it miss neighbours and leak)"))
-        elif ok and (why := _outside(*wall_shape(cfg, j).band_bounds(), dom, "wall band ")):
+        elif ok and (why := _outside(*_shape_bounds(cfg, j, out), dom, "wall band ")):
             n = cfg.wall_layers(j)
             out.append((p, f"its {n} particle layers ({n * cfg.particles.dx:g} m thick) reach outside the domain "
                         f"{domain_txt} ({why}); the domain must include the wall layers"))
@@ -1324,6 +1322,19 @@ def _problems(cfg: CaseConfig) -> list[tuple[str, str]]:
     if not out:  # the physics checks need a structurally sound case
         out += consistency.check(cfg)[0]
     return out
+
+
+def _shape_bounds(cfg: CaseConfig, j: int, out: list) -> tuple[list[float], list[float]]:
+    """Wall ``j``'s band bounds; a problem its shape finds in its data file (a shape reads it here first) goes
+    into ``out`` under wall[j] and the bounds are then empty (nothing more to check)."""
+    from floodsph.case.shapes import wall_shape  # the wall bands' geometry
+
+    try:
+        return wall_shape(cfg, j).band_bounds()
+    except CaseConfigError as exc:
+        out.extend((path, msg) if path.startswith(("wall[", "fluid[")) else (f"wall[{j}].{path}" if path else
+                   f"wall[{j}]", msg) for path, msg in exc.problems)
+        return [], []
 
 
 def _force_problems(cfg: CaseConfig) -> list[tuple[str, str]]:
