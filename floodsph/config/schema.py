@@ -777,10 +777,6 @@ class Force(_Model):
                              "none under the entry's own name (an entry lists whole walls or \"/*\" items, not "
                              "both).")
 
-    def per_part_walls(self) -> list[str]:
-        """The wall names of the entry's "<wall name>/*" items: one load per part of each (none: one load
-        on all its walls)."""
-        return [w[: -len(EACH_PART)] for w in self.walls if w.endswith(EACH_PART)]
     moment_point: Vec | None = Field(None, description="Point the moment is taken about, in m (default the "
                                      "origin).")
 
@@ -790,6 +786,11 @@ class Force(_Model):
         if len(set(v)) != len(v):
             raise ValueError("lists a wall twice")
         return v
+
+    def per_part_walls(self) -> list[str]:
+        """The wall names of the entry's "<wall name>/*" items: one load per part of each (none: one load
+        on all its walls)."""
+        return [w[: -len(EACH_PART)] for w in self.walls if w.endswith(EACH_PART)]
 
 
 class VelocityImposed(_Model):

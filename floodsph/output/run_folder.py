@@ -82,6 +82,21 @@ def frame_count(cfg) -> int:
     return 1 + len(OutputSchedule(t.t_end, t.output_interval, t.output_times).times)
 
 
+def force_names(cfg) -> list[str]:
+    """The names of the loads the [[force]] entries of ``cfg`` record: an entry's own name, or with
+    walls = ["<wall name>/*"] the name of each part of those walls (WallShape.part_names: its buildings)."""
+    out = []
+    for f in getattr(cfg, "force", ()):
+        each = f.per_part_walls()
+        if not each:
+            out.append(f.name)
+            continue
+        from floodsph.case.shapes import wall_shapes  # the parts are the shapes' (a footprint file's buildings)
+
+        out += [name for w, shape in zip(cfg.wall, wall_shapes(cfg)) if w.name in each for name in shape.part_names]
+    return out
+
+
 def frame_products(cfg, index: int) -> list[str]:
     """Relative paths written at output frame ``index`` of a run of ``cfg`` (frame files, the
     .pvd index, the gauge CSVs, mass_balance.csv and the maps' state)."""
@@ -95,7 +110,7 @@ def frame_products(cfg, index: int) -> list[str]:
     if cfg.output.vtk:
         out += [f"{VTK_DIR}/{frame_name(index, 'vtu')}", PVD_NAME]
     out += [f"{GAUGES_DIR}/{g.name}.csv" for g in cfg.gauge]
-    out += [force_csv(f.name) for f in getattr(cfg, "force", ())]
+    out += [force_csv(name) for name in force_names(cfg)]
     out.append(MASS_BALANCE_NAME)
     if getattr(cfg, "coupling", None) is not None:
         out.append(COUPLING_PRODUCTS[-2])  # exchange.csv, rewritten at every frame

@@ -154,6 +154,11 @@ class WallShape(ABC):
         tank's floor) — NaN where it has none (default: none anywhere)."""
         return np.full(len(xy), np.nan)
 
+    @property
+    def part_names(self) -> list[str]:
+        """The names of this wall's parts, as :meth:`parts` gives them, from the entry alone (default none)."""
+        return []
+
     def parts(self, pos: np.ndarray) -> tuple[list[str], np.ndarray]:
         """(names, index): the named parts of this wall (the buildings of a footprint file, each
         ``"<wall name>/<value>"``) and, for each particle ``pos`` of this wall, the index of its part in
