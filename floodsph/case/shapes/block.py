@@ -50,6 +50,13 @@ def block_wall_ghosts(pos: np.ndarray, lo, hi) -> tuple[np.ndarray, np.ndarray]:
     return pos + 2.0 * d[:, None] * n, n
 
 
+def top_over_footprint(xy: np.ndarray, lo, hi, z: float, dx: float) -> np.ndarray:
+    """Height ``z`` [m] over the horizontal points ``xy`` (n, dim − 1) strictly inside the footprint of the box
+    [lo, hi] (its first dim − 1 axes, shrunk by 1e-6·dx), NaN elsewhere: the top of a block, the floor of a tank."""
+    lo, hi = np.asarray(lo, float)[:-1], np.asarray(hi, float)[:-1]
+    return np.where(inside_box(np.asarray(xy, float), lo, hi, -TOL * dx), float(z), np.nan)
+
+
 @register_wall("block")
 class BlockWall(WallShape):
     """A solid block [min, max]: the particles of its exact fill within ``layers``·dx of its faces; ghosts
@@ -69,6 +76,11 @@ class BlockWall(WallShape):
 
     def band_bounds(self) -> tuple[list[float], list[float]]:
         return list(self.model.min), list(self.model.max)
+
+    def bed_height(self, xy: np.ndarray) -> np.ndarray:
+        """Its top, max z, over its footprint (water pooled over a submerged kerb)."""
+        w = self.model
+        return top_over_footprint(xy, w.min, w.max, w.max[-1], self.lattice.dx)
 
     def budget_counts(self, walls: Sequence[WallShape]) -> tuple[float, ...]:
         """The block's round(extent/dx) cells per axis less those deeper than ``layers``."""

@@ -21,6 +21,7 @@ from floodsph.case.geometry import (
     round_float,
 )
 from floodsph.case.shapes.base import FluidShape, WallShape, register_fluid, register_wall
+from floodsph.case.shapes.block import top_over_footprint
 from floodsph.config.schema import box_side_of
 
 #: a fluid box whose lattice fills an extent this much (relative) off its own is warned about
@@ -199,6 +200,13 @@ class BoxWall(WallShape):
             under = inside_box(pos[:, :-1], w.min[:-1], w.max[:-1], -TOL * dx) & (pos[:, -1] < w.min[-1])
             inside &= ~under
         return inside
+
+    def bed_height(self, xy: np.ndarray) -> np.ndarray:
+        """Its floor, min z, over the interior; none without a floor."""
+        w = self.model
+        if not w.floor:
+            return super().bed_height(xy)
+        return top_over_footprint(xy, w.min, w.max, w.min[-1], self.lattice.dx)
 
     def band_bounds(self) -> tuple[list[float], list[float]]:
         w, t = self.model, self.band

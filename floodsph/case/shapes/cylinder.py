@@ -237,6 +237,15 @@ class CylinderWall(WallShape):
         w = self.model
         return in_cylinder(pos, w.center, w.radius, w.z_min, w.z_max, TOL * self.lattice.dx)
 
+    def bed_height(self, xy: np.ndarray) -> np.ndarray:
+        """With its bottom: z_min strictly inside the radius (to 1e-6·dx); none without."""
+        w = self.model
+        if not w.bottom:
+            return super().bed_height(xy)
+        xy = np.asarray(xy, float)
+        inside = np.hypot(xy[:, 0] - w.center[0], xy[:, 1] - w.center[1]) < w.radius - TOL * self.lattice.dx
+        return np.where(inside, float(w.z_min), np.nan)
+
     def band_bounds(self) -> tuple[list[float], list[float]]:
         w, t = self.model, self.band
         (x, y), r = w.center, w.radius + t

@@ -45,6 +45,14 @@ def in_plate_band(pos: np.ndarray, lo, hi, z: float, band: float, openings, dx: 
     return over & ~_in_openings(xy, openings, tol) & (pos[:, 2] > z - band - tol) & (pos[:, 2] < z - tol)
 
 
+def plate_top(xy: np.ndarray, lo, hi, z: float, openings, dx: float) -> np.ndarray:
+    """Height ``z`` [m] of a plate's top over the horizontal points ``xy`` (n, 2) strictly over [lo, hi] (to
+    1e-6·dx) and in none of its openings (grown by 1e-6·dx), NaN elsewhere."""
+    tol = TOL * dx
+    over = np.all((xy > np.asarray(lo) + tol) & (xy < np.asarray(hi) - tol), axis=1)
+    return np.where(over & ~_in_openings(xy, openings, tol), float(z), np.nan)
+
+
 def plate_wall_ghosts(pos: np.ndarray, z: float) -> tuple[np.ndarray, np.ndarray]:
     """(x_g, n) of particles ``pos`` of a plate (3D) whose top surface is at height ``z`` [m], its layers
     below: mirrored up through the surface, x_g = x_w + 2 (z − z_w) e_z, n = e_z (also beside an opening:
@@ -80,6 +88,11 @@ class PlateWall(WallShape):
     def band_bounds(self) -> tuple[list[float], list[float]]:
         w = self.model
         return [*w.min, w.z - self.band], [*w.max, w.z]
+
+    def bed_height(self, xy: np.ndarray) -> np.ndarray:
+        """Its top z over [min, max], NaN in an opening (water there stands on what lies below)."""
+        w = self.model
+        return plate_top(np.asarray(xy, float), w.min, w.max, w.z, w.openings, self.lattice.dx)
 
     def budget_counts(self, walls: Sequence[WallShape]) -> tuple[float, ...]:
         """The plate's area less its openings' over dx², × layers."""

@@ -42,6 +42,18 @@ def segment_wall_ghosts(pos: np.ndarray, start, normal) -> tuple[np.ndarray, np.
     return pos + 2.0 * d[:, None] * n, np.tile(n, (len(pos), 1))
 
 
+def segment_height(x: np.ndarray, start, end, normal, dx: float) -> np.ndarray:
+    """Height z [m] of a 2D segment start–end over the abscissae ``x`` [m] strictly within its x span (to
+    1e-6·dx), linear between its end points, z = z_s + (x − x_s)(z_e − z_s)/(x_e − x_s); NaN elsewhere and
+    everywhere unless its ``normal`` (into the fluid) points up (a bed, not a side wall or a ceiling)."""
+    (xs, zs), (xe, ze) = sorted([tuple(start), tuple(end)])
+    x = np.asarray(x, float)
+    if not normal[-1] > TOL or not xe - xs > TOL * dx:
+        return np.full(len(x), np.nan)
+    within = (x > xs + TOL * dx) & (x < xe - TOL * dx)
+    return np.where(within, zs + (x - xs) * (ze - zs) / (xe - xs), np.nan)
+
+
 @register_wall("segment")
 class SegmentWall(WallShape):
     """A segment start–end with a unit normal into the fluid: ``layers`` of round(length/dx) points behind the
@@ -60,6 +72,11 @@ class SegmentWall(WallShape):
     def band_mask(self, pos: np.ndarray) -> np.ndarray:
         w = self.model
         return in_segment_band(pos, w.start, w.end, w.normal, self.band, self.lattice.dx)
+
+    def bed_height(self, xy: np.ndarray) -> np.ndarray:
+        """Its height along the segment where its normal points up (:func:`segment_height`)."""
+        w = self.model
+        return segment_height(np.asarray(xy, float)[:, 0], w.start, w.end, w.normal, self.lattice.dx)
 
     def band_bounds(self) -> tuple[list[float], list[float]]:
         w, t = self.model, self.band
