@@ -301,6 +301,68 @@ class FluidCylinder(_Fluid):
         return [x - r, y - r, self.z_min], [x + r, y + r, self.z_max]
 
 
+class FluidLevel(_Fluid):
+    """[[fluid]] shape = "level": water at rest up to ``level``, standing on whatever walls lie below it (a
+    ponded street, water held behind a wall), inside one horizontal region: a ``polygon`` or a box ``min``/``max``
+    (3D), an ``x_range`` (2D). Over each column of the global lattice in the region the water stands on the
+    highest wall top below the level (dry where the walls there have tops above it only; the domain's bottom
+    where no wall has any) up to about the level, and leaves out every wall's solid (a building standing in the
+    pond); hydrostatic from the level (the block's top); floodsph/case/shapes/level.py."""
+
+    shape: Literal["level"] = Field(description='"level".')
+    level: float = Field(description="The water surface z in m (the case frame): the water stands on the highest "
+                         "wall top below it, in rows of dx from its bed: rint((level − bed)/dx) of them (the nearest "
+                         "whole number), so each column's top lies within dx/2 of the level.")
+    polygon: list[Vec2] | None = Field(None, description="3D: the region, a polygon [[x, y], ...] in m (>= 3 "
+                                       "vertices, non-zero area).")
+    min: Vec2 | None = Field(None, description="3D: the region, a rectangle's lower corner [x, y] in m (with max).")
+    max: Vec2 | None = Field(None, description="3D: the rectangle's upper corner [x, y] in m (> min). The region "
+                             "is horizontal only: the water's depth is set by the level and the walls below it.")
+    x_range: Vec2 | None = Field(None, description="2D: the region [x_min, x_max] in m (x_max > x_min).")
+
+    @model_validator(mode="after")
+    def _region(self) -> "FluidLevel":
+        given = [k for k in ("polygon", "x_range", "min", "max") if getattr(self, k) is not None]
+        regions = {"box" if k in ("min", "max") else k for k in given}
+        if len(regions) != 1:
+            why = "none is given" if not regions else f"{' and '.join(given)} are given"
+            raise CaseConfigError([("", "a level fluid needs exactly one region: polygon = [[x, y], ...] or min = "
+                                    f"[x, y], max = [x, y] (3D), or x_range = [x_min, x_max] (2D); {why}")])
+        if regions == {"box"}:
+            if self.min is None or self.max is None:
+                raise CaseConfigError([("max" if self.max is None else "min", "a box region needs min and max")])
+            _check_max_gt_min(self.min, self.max)
+        elif self.x_range is not None and not self.x_range[1] > self.x_range[0]:
+            raise CaseConfigError([("x_range", f"x_max = {self.x_range[1]:g} must be greater than x_min = "
+                                    f"{self.x_range[0]:g}")])
+        elif self.polygon is not None:
+            if len(self.polygon) < 3:
+                raise CaseConfigError([("polygon", f"has {len(self.polygon)} vertices: a polygon needs at least 3")])
+            if abs(self.area()) < 1e-14:
+                raise CaseConfigError([("polygon", "the polygon has zero area")])
+        return self
+
+    def area(self) -> float:
+        """Signed area in m² of the polygon (shoelace formula); 0 without one."""
+        v = self.polygon or []
+        return 0.5 * sum(v[i][0] * v[i - 1][1] - v[i - 1][0] * v[i][1] for i in range(len(v)))
+
+    def horizontal_bounds(self) -> tuple[list[float], list[float]]:
+        """The region's horizontal bounding box (lower, upper corner) in m: [x] in 2D, [x, y] in 3D."""
+        if self.x_range is not None:
+            return [self.x_range[0]], [self.x_range[1]]
+        if self.polygon is not None:
+            return [min(p[a] for p in self.polygon) for a in range(2)], [max(p[a] for p in self.polygon)
+                                                                         for a in range(2)]
+        return list(self.min), list(self.max)
+
+    def bounds(self) -> tuple[list[float], list[float]]:
+        """Bounding box (lower, upper corner) in m as far as the entry knows it: the region's, both at z = level
+        (the bed is the walls': the shape's row span)."""
+        lo, hi = self.horizontal_bounds()
+        return [*lo, self.level], [*hi, self.level]
+
+
 AXES = ("x", "y", "z")
 
 
@@ -986,7 +1048,8 @@ class Output(_Model):
         0.5, gt=0, lt=1, description="Fluid fraction defining the free surface (default 0.5, in (0, 1)).")
 
 
-FluidBlock = Annotated[Union[FluidBox, FluidPolygon, FluidCylinder, FluidPipe], Field(discriminator="shape")]
+FluidBlock = Annotated[Union[FluidBox, FluidPolygon, FluidCylinder, FluidPipe, FluidLevel],
+                       Field(discriminator="shape")]
 Wall = Annotated[Union[WallBox, WallSegment, WallBlock, WallPlate, WallCylinder, WallPipe],
                  Field(discriminator="shape")]
 #: the shapes that need a 3D domain
@@ -1100,7 +1163,7 @@ def thin_layers(layers: int, dx: float, h: float) -> str | None:
 
 def _problems(cfg: CaseConfig) -> list[tuple[str, str]]:
     """Checks that need more than one section: dimensions, domain containment, names."""
-    from floodsph.case.shapes import wall_shape  # the wall bands' geometry
+    from floodsph.case.shapes import fluid_shapes, wall_shape  # the fluid blocks' and wall bands' geometry
 
     d, dom, out = cfg.dim, cfg.domain, []
     domain_txt = f"{_fmt(dom.min)}–{_fmt(dom.max)}"
@@ -1123,15 +1186,18 @@ def _problems(cfg: CaseConfig) -> list[tuple[str, str]]:
     g = math.sqrt(sum(c * c for c in cfg.physics.gravity))
     zone_problems = _open_boundary_problems(cfg)
     out += zone_problems
-    if cfg.physics.c0 is None and not zone_problems and consistency.resolved_sound_speed(cfg) == 0:
-        why = "no gravity" if g == 0 else "no water depth"
-        out.append(("physics.c0", f"the automatic sound speed is 0 ({why}, speed_max = 0 and no imposed "
-                    "inflow): set c0 or speed_max"))
+    shapes_start = len(out)
     for i, f in enumerate(cfg.fluid):
         p = f"fluid[{i}]"
         ok = need(f"{p}.velocity", f.velocity)
         if isinstance(f, FluidBox):
             ok = need(f"{p}.min", f.min) and ok
+        elif isinstance(f, FluidLevel):
+            if (d == 2) != (f.x_range is not None):
+                out.append((f"{p}.x_range" if d == 2 else p, "a 2D level fluid's region is x_range = [x_min, x_max]"
+                            if d == 2 else "a 3D level fluid's region is a polygon = [[x, y], ...] or min/max = "
+                            "[x, y] (x_range is 2D)"))
+                ok = False
         elif isinstance(f, THREE_D_SHAPES):
             if d != 3:
                 out.append((p, f"{f.shape} blocks need a 3D domain"))
@@ -1170,6 +1236,15 @@ def _problems(cfg: CaseConfig) -> list[tuple[str, str]]:
             n = cfg.wall_layers(j)
             out.append((p, f"its {n} particle layers ({n * cfg.particles.dx:g} m thick) reach outside the domain "
                         f"{domain_txt} ({why}); the domain must include the wall layers"))
+    if len(out) == shapes_start:  # the fluid blocks' rows (a level's bed) need sound fluid and wall entries
+        fluid_problems = [(f"fluid[{i}]" + (f".{field}" if field else ""), m)
+                          for i, shape in enumerate(fluid_shapes(cfg)) for field, m in shape.case_problems()]
+        out += fluid_problems
+        if (cfg.physics.c0 is None and not zone_problems and not fluid_problems
+                and consistency.resolved_sound_speed(cfg) == 0):
+            why = "no gravity" if g == 0 else "no water depth"
+            out.append(("physics.c0", f"the automatic sound speed is 0 ({why}, speed_max = 0 and no imposed "
+                        "inflow): set c0 or speed_max"))
     out += _coupling_problems(cfg)
     out += _duplicate_names(cfg.gauge, "gauge")
     for k, gg in enumerate(cfg.gauge):

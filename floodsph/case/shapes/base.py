@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
@@ -32,6 +32,14 @@ class Lattice:
     #: the ground z [m] under horizontal points (n, 2) — the highest surface of the case's terrain walls
     #: (``WallShape.terrain``), NaN where none lies — or None when the case has no terrain wall (3D only)
     ground: Callable[[np.ndarray], np.ndarray] | None = None
+    #: the bed z [m] of the case's walls under horizontal points xy (n, dim − 1), given a height ``below`` [m]
+    #: (one value or one per point): the highest :meth:`WallShape.bed_height` of any wall that lies below it,
+    #: NaN where none does (what water at rest up to ``below`` stands on) — or None when the case has no wall
+    bed: Callable[[np.ndarray, np.ndarray | float], np.ndarray] | None = field(default=None, compare=False)
+    #: mask of the points pos (n, dim) [m] inside any wall's solid (:meth:`WallShape.solid_mask`: where no water
+    #: may start) — or None when the case has no wall (``bed`` and ``solid`` are functions of the walls, which
+    #: are built on this lattice: two lattices compare equal without them)
+    solid: Callable[[np.ndarray], np.ndarray] | None = field(default=None, compare=False)
 
     @property
     def dim(self) -> int:
@@ -78,6 +86,12 @@ class FluidShape(ABC):
 
     def lattice_warnings(self) -> list[str]:
         """Why the particles fill a different extent from the entry's (default none)."""
+        return []
+
+    def case_problems(self) -> list[tuple[str, str]]:
+        """What is wrong with the entry that only the rest of the case shows (the walls it stands on), as
+        (field, message), the field within the entry: the schema reports them under ``fluid[i]`` before any
+        compute (default none)."""
         return []
 
 
