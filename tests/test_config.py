@@ -149,7 +149,7 @@ def test_a_segment_normal_is_normalised_and_must_be_perpendicular(base):
         (["physics.alpha=-1"], "physics.alpha: must be >= 0, got -1"),
         (["physics.rho0=1e-300"], "physics.rho0: must be >= 0.001, got 1e-300"),
         (["physics.gamma=1e6"], "physics.gamma: must be <= 100, got 1000000.0"),
-        (["fluid.0.shape=circle"], "fluid[0].shape: unknown shape 'circle' (allowed: box, polygon, cylinder, pipe)"),
+        (["fluid.0.shape=circle"], "fluid[0].shape: unknown shape 'circle' (allowed: box, polygon, cylinder, pipe, level)"),
         (["wall.0.layers=9"], "wall[0]: its 9 particle layers (0.18 m thick) reach outside the domain"),
         (["newsection.key=1"], "newsection: unknown field"),
         (['gauge=[{kind = "surface", name = "a", x = 0.2}, {kind = "surface", name = "a", x = 5.0}]'],

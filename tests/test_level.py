@@ -48,6 +48,10 @@ def test_a_pond_in_a_tank_fills_to_the_level_around_a_building_and_over_a_kerb_n
     walls = wall_shapes(cfg)
     assert not any(w.solid_mask(pos).any() for w in walls)
     assert not np.all((pos > BUILDING["min"]) & (pos < BUILDING["max"]), axis=1).any()
+    # no particle's cell reaches into the building (whose faces x = 0.21, y = 0.13 pass through columns)
+    outside = np.max(np.concatenate([BUILDING["min"][:2] - pos[:, :2], pos[:, :2] - BUILDING["max"][:2]], axis=1),
+                     axis=1)
+    assert outside.min() >= 0.5 * dx * (1 - 1e-6)
     assert np.all((pos[:, :2] > 0.0) & (pos[:, :2] < [0.4, 0.3])) and pos[:, 2].min() > 0.0
     # the top particles' cells reach the level within dx/2, over the floor and over the kerb alike
     over_kerb = np.all((pos[:, :2] > KERB["min"][:2]) & (pos[:, :2] < KERB["max"][:2]), axis=1)
@@ -160,13 +164,14 @@ def test_a_2d_level_fluid_needs_an_x_range():
 
 
 @pytest.mark.long
-def test_a_pond_at_rest_stays_at_rest_after_the_start_up_transient():
-    """A 0.4 × 0.3 m pool 0.1 m deep at dx = 0.02 m (mDBC default walls, α = 0.1): its particles are a box
-    block's, so the start-up transient is the solver's (up to 1.7 % of √(g H) before 0.2 s; 3 % with the default
-    α = 0.01); from 0.25 to 0.5 s the largest speed stays under 1 % of √(g H) (measured 0.6 %)."""
+def test_a_pond_over_a_kerb_stays_at_rest_after_the_start_up_transient():
+    """A 0.4 × 0.3 m pool 0.1 m deep over a 0.04 m kerb at dx = 0.02 m (mDBC default walls, α = 0.1): the
+    start-up transient is the solver's (without the kerb the particles are a box block's: up to 1.7 % of
+    √(g H) before 0.2 s, 3 % with the default α = 0.01); from 0.25 to 0.5 s the largest speed stays under 1 %
+    of √(g H) (measured 0.66 %)."""
     depth = 0.1
     cfg = validate_config(_case({"shape": "level", "level": depth, "min": [0.0, 0.0], "max": [0.4, 0.3]},
-                                [TANK], physics={"alpha": 0.1},
+                                [TANK, KERB], physics={"alpha": 0.1},
                                 time={"t_end": 0.5, "output_interval": 0.05}))
     speeds = []
 

@@ -56,7 +56,7 @@ def test_every_schema_shape_has_a_registered_shape_module_with_the_whole_interfa
 
 
 @pytest.mark.parametrize("override, message", [
-    ("fluid.0.shape=circle", "fluid[0].shape: unknown shape 'circle' (allowed: box, polygon, cylinder, pipe)"),
+    ("fluid.0.shape=circle", "fluid[0].shape: unknown shape 'circle' (allowed: box, polygon, cylinder, pipe, level)"),
     ("wall.0.shape=circle", "wall[0].shape: unknown shape 'circle' (allowed: box, segment, block, plate, cylinder, "
                             "pipe)"),
 ])

@@ -3,6 +3,7 @@ street, water held behind a wall), in columns of the global lattice over a horiz
 
 from __future__ import annotations
 
+import itertools
 from functools import cached_property
 
 import numpy as np
@@ -52,10 +53,27 @@ def column_fill(xy: np.ndarray, bed: np.ndarray, rows: np.ndarray, dx: float) ->
     return np.column_stack([np.repeat(xy, rows, axis=0), z])
 
 
+def cell_in_solid(pos: np.ndarray, solid, dx: float) -> np.ndarray:
+    """Mask of the points ``pos`` (n, dim) [m] whose cell reaches sideways or up into a solid (``solid``: a mask
+    of points): the point itself or one of the points pos + (dx/2)(1 − 1e-6)·o of its cell's sides, edges and
+    top, o in {−1, 0, 1}^(dim − 1) × {0, 1}, is inside; not down, where a sloping bed cuts the bottom cell of
+    every column that stands on it. A point of the global lattice may lie on a wall's face, among the wall's
+    particles, where the water leaks through (a pond round a block whose faces pass through the columns lost a
+    particle through its floor in 0.35 s): it is left out, so the water keeps dx/2 (a box block's gap) to 3dx/2
+    clear of a solid's sides. The wider gaps beside faces off the lattice start a transient: 0.1–0.25 √(g H)
+    round a building whose faces are off the 0.02 m lattice in a 0.1 m pond, against 0.02 √(g H) with its faces
+    on the cells' faces."""
+    out = np.zeros(len(pos), bool)
+    for offset in itertools.product(*[(-1.0, 0.0, 1.0)] * (pos.shape[1] - 1), (0.0, 1.0)):
+        out |= solid(pos + 0.5 * dx * (1.0 - TOL) * np.asarray(offset))
+    return out
+
+
 @register_fluid("level")
 class LevelFluid(FluidShape):
     """Water at rest up to ``level`` over a region: over each column of the global lattice in it the rows
-    :func:`column_rows` from its bed up, less the points inside any wall's solid (``Lattice.solid``).
+    :func:`column_rows` from its bed up, less the points whose cell reaches sideways or up into any wall's solid
+    (``Lattice.solid``, :func:`cell_in_solid`).
 
     A column's bed is the highest wall top (``Lattice.bed``) below the level; where walls have tops over it but
     all above the level it is dry (under the ground); where no wall has any, the water stands on the domain's
@@ -83,9 +101,10 @@ class LevelFluid(FluidShape):
         return self.lattice.solid(pos) if self.lattice.solid is not None else np.zeros(len(pos), bool)
 
     def positions(self) -> np.ndarray:
+        """The columns' rows less the points whose cell reaches into a solid (:func:`cell_in_solid`)."""
         xy, bed, rows, _ = self._columns
         pos = column_fill(xy, bed, rows, self.lattice.dx)
-        return pos[~self._in_solid(pos)]
+        return pos[~cell_in_solid(pos, self._in_solid, self.lattice.dx)] if self.lattice.solid is not None else pos
 
     def inside(self, pos: np.ndarray) -> np.ndarray:
         """In the region, below the level and above the bed (to 1e-6·dx)."""
