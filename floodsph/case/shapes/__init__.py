@@ -26,7 +26,7 @@ from floodsph.case.shapes.base import FLUID_SHAPES, WALL_SHAPES, FluidShape, Lat
 if TYPE_CHECKING:
     from floodsph.config.schema import CaseConfig
 
-__all__ = ["FLUID_SHAPES", "WALL_SHAPES", "FluidShape", "Lattice", "WallShape", "case_lattice", "fluid_shape", "fluid_shapes",
+__all__ = ["FLUID_SHAPES", "WALL_SHAPES", "FluidShape", "Lattice", "WallShape", "building_outlines", "case_lattice", "fluid_shape", "fluid_shapes",
            "ground_lattice", "highest_bed_below", "in_any_solid", "wall_shape", "wall_shapes"]
 
 
@@ -94,6 +94,14 @@ def fluid_shapes(cfg: CaseConfig) -> list[FluidShape]:
     """The shapes of every fluid block, in file order."""
     lattice = case_lattice(cfg)
     return [fluid_shape(cfg, i, lattice) for i in range(len(cfg.fluid))]
+
+
+def building_outlines(cfg: CaseConfig) -> list[tuple[str, object]]:
+    """(name, shapely Polygon in the case frame [m]) of every building of the case's walls
+    (:meth:`WallShape.outlines`), in wall order; none in 2D."""
+    if cfg.dim != 3:
+        return []
+    return [o for w in wall_shapes(cfg) for o in w.outlines()]
 
 
 def wall_shapes(cfg: CaseConfig) -> list[WallShape]:

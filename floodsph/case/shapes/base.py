@@ -168,6 +168,11 @@ class WallShape(ABC):
         tank's floor) — NaN where it has none (default: none anywhere)."""
         return np.full(len(xy), np.nan)
 
+    def outlines(self) -> list[tuple[str, Any]]:
+        """(name, shapely Polygon of its footprint in the case frame's x–y [m]) of each building this wall
+        is (a footprint file's prisms, a named block): what the maps draw and summarise around. Default none."""
+        return []
+
     @property
     def part_names(self) -> list[str]:
         """The names of this wall's parts, as :meth:`parts` gives them, from the entry alone (default none)."""

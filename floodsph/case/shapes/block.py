@@ -82,6 +82,15 @@ class BlockWall(WallShape):
         w = self.model
         return top_over_footprint(xy, w.min, w.max, w.max[-1], self.lattice.dx)
 
+    def outlines(self) -> list[tuple[str, object]]:
+        """A named 3D block is a building: its footprint rectangle under its name."""
+        if len(self.model.min) != 3 or self.model.name is None:
+            return []
+        import shapely
+
+        (x0, y0, _), (x1, y1, _) = self.model.min, self.model.max
+        return [(self.model.name, shapely.box(x0, y0, x1, y1))]
+
     def budget_counts(self, walls: Sequence[WallShape]) -> tuple[float, ...]:
         """The block's round(extent/dx) cells per axis less those deeper than ``layers``."""
         w, dx, layers = self.model, self.lattice.dx, self.layers

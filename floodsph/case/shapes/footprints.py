@@ -473,6 +473,13 @@ class FootprintsWall(WallShape):
             count += ((p.polygon.area - core) * (p.top - p.base) + core * band) / dx**3
         return (count,)
 
+    def outlines(self) -> list[tuple[str, object]]:
+        """Each prism's outline, named by its building ("<wall name>/<value>"), else "<wall name>/<k>" (k its
+        feature's index in the file) or, for an unnamed wall, "footprints/<k>"."""
+        names = self.part_names
+        stem = self.model.name or "footprints"
+        return [(names[p.building] if names else f"{stem}/{p.building}", p.polygon) for p in self.prisms]
+
     def parts(self, pos: np.ndarray) -> tuple[list[str], np.ndarray]:
         """The buildings (``name_property``) and each particle's: that of the prism holding (or nearest) it."""
         if not self.part_names:
