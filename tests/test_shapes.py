@@ -58,7 +58,7 @@ def test_every_schema_shape_has_a_registered_shape_module_with_the_whole_interfa
 @pytest.mark.parametrize("override, message", [
     ("fluid.0.shape=circle", "fluid[0].shape: unknown shape 'circle' (allowed: box, polygon, cylinder, pipe)"),
     ("wall.0.shape=circle", "wall[0].shape: unknown shape 'circle' (allowed: box, segment, block, plate, cylinder, "
-                            "pipe)"),
+                            "pipe, terrain, profile)"),
 ])
 def test_an_unknown_shape_is_refused_by_the_schema_before_any_shape_module_is_asked(override, message):
     with pytest.raises(CaseConfigError) as err:

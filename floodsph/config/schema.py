@@ -549,6 +549,57 @@ class WallPipe(_Wall, _PipeGeometry):
     shape: Literal["pipe"] = Field(description='"pipe".')
 
 
+class WallTerrain(_Wall):
+    """[[wall]] shape = "terrain": a ground surface (3D) from a DEM: the bilinear interpolation of its cell-centre
+    elevations, its particles in columns of the case lattice below it, step faces (kerbs) filled
+    (case/shapes/terrain.py). Elevations in m; with a [site] the case z is elevation − origin Z and x, y are
+    E, N − origin E, N, a raster in another CRS is reprojected to the site's, one without a CRS is taken to be
+    in it; without a [site] the raster's coordinates are the case frame's."""
+
+    shape: Literal["terrain"] = Field(description='"terrain".')
+    file: str = Field(min_length=1, description="The DEM: a GeoTIFF, an ESRI ASCII grid (.asc) or any raster "
+                      "rasterio reads (required; relative to the case file). No nodata cell where the surface "
+                      "needs one.")
+    window: list[float] | None = Field(
+        None, min_length=4, max_length=4, description="The part of the raster to use, [x_min, y_min, x_max, y_max] "
+        "in m in the site CRS (E, N; the case frame without a [site]); default the whole raster. The terrain "
+        "covers the lattice cells wholly inside it (and inside the raster's cell-centre hull); its particles "
+        "must lie in the domain.")
+
+    @model_validator(mode="after")
+    def _window(self) -> "WallTerrain":
+        w = self.window
+        if w is not None and not (w[2] > w[0] and w[3] > w[1]):
+            raise CaseConfigError([("window", f"{_fmt(w)} must have x_max > x_min and y_max > y_min")])
+        return self
+
+
+class WallProfile(_Wall):
+    """[[wall]] shape = "profile": a bed along x (2D), piecewise linear through its points, from a CSV of
+    (x, z) points or sampled along a transect across a DEM; its particles in columns of the case lattice
+    below it, steps filled (case/shapes/profile.py)."""
+
+    shape: Literal["profile"] = Field(description='"profile".')
+    file: str | None = Field(None, description="A CSV of the bed's (x, z) points in m, case frame, "
+                             "comma-separated, x increasing, one header line allowed (relative to the case file). "
+                             "Give either file or transect and raster.")
+    transect: list[Vec2] | None = Field(
+        None, min_length=2, description="A polyline [[E, N], ...] in m in the site CRS (the case frame without a "
+        "[site]) across ``raster``: the bed is the DEM's bilinear elevation along it (− origin Z with a [site]), "
+        "x the distance along it from its first point.")
+    raster: str | None = Field(None, description="The DEM the transect crosses (a GeoTIFF, an ESRI ASCII grid; "
+                               "relative to the case file; reprojected to the site CRS as a terrain's).")
+
+    @model_validator(mode="after")
+    def _source(self) -> "WallProfile":
+        if (self.file is None) == (self.transect is None):
+            raise CaseConfigError([("file", "give either file (a CSV of (x, z)) or transect and raster")])
+        if (self.transect is None) != (self.raster is None):
+            raise CaseConfigError([("raster" if self.raster is None else "transect",
+                                    "transect and raster go together (the bed sampled along the transect)")])
+        return self
+
+
 WALL_CONDITIONS = ("dbc", "mdbc")
 WALL_SLIP_MODES = ("zero", "no_slip", "free_slip")
 WALL_FALLBACKS = ("hydrostatic", "shepard")
@@ -987,10 +1038,11 @@ class Output(_Model):
 
 
 FluidBlock = Annotated[Union[FluidBox, FluidPolygon, FluidCylinder, FluidPipe], Field(discriminator="shape")]
-Wall = Annotated[Union[WallBox, WallSegment, WallBlock, WallPlate, WallCylinder, WallPipe],
+Wall = Annotated[Union[WallBox, WallSegment, WallBlock, WallPlate, WallCylinder, WallPipe, WallTerrain, WallProfile],
                  Field(discriminator="shape")]
 #: the shapes that need a 3D domain
-THREE_D_SHAPES = (FluidCylinder, FluidPipe, WallPlate, WallCylinder, WallPipe)
+THREE_D_SHAPES = (FluidCylinder, FluidPipe, WallPlate, WallCylinder, WallPipe, WallTerrain)
+TWO_D_SHAPES = (WallProfile,)  #: the shapes that need a 2D domain (besides segment walls)
 Gauge = Annotated[Union[SurfaceGauge, PointGauge, PressureSensor], Field(discriminator="kind")]
 
 
@@ -1156,6 +1208,10 @@ def _problems(cfg: CaseConfig) -> list[tuple[str, str]]:
             ok = d == 3
             if not ok:
                 out.append((p, f"{w.shape} walls need a 3D domain"))
+        elif isinstance(w, TWO_D_SHAPES):
+            ok = d == 2
+            if not ok:
+                out.append((p, f"{w.shape} walls need a 2D domain"))
         elif d != 2:
             out.append((p, "segment walls need a 2D domain"))
             ok = False

@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from floodsph.case.shapes import block, box, cylinder, plate, polygon, segment  # noqa: F401 (each registers its shapes)
+from floodsph.case.shapes import block, box, cylinder, plate, polygon, profile, segment, terrain  # noqa: F401 (each registers its shapes)
 from floodsph.case.shapes.base import FLUID_SHAPES, WALL_SHAPES, FluidShape, Lattice, WallShape
 
 if TYPE_CHECKING:

@@ -32,6 +32,10 @@ class Lattice:
     #: the ground z [m] under horizontal points (n, 2) — the highest surface of the case's terrain walls
     #: (``WallShape.terrain``), NaN where none lies — or None when the case has no terrain wall (3D only)
     ground: Callable[[np.ndarray], np.ndarray] | None = None
+    #: [site] crs (a pyproj string) and origin (E, N, Z) [m] for shapes that read georeferenced data (a DEM):
+    #: None and 0 without a [site] (case/site.py, SiteFrame)
+    site_crs: str | None = None
+    site_origin: tuple[float, ...] = (0.0, 0.0, 0.0)
 
     @property
     def dim(self) -> int:
@@ -41,7 +45,9 @@ class Lattice:
     @classmethod
     def of(cls, cfg: CaseConfig, ground: Callable[[np.ndarray], np.ndarray] | None = None) -> "Lattice":
         """The lattice of a validated CaseConfig (``ground``: see the field; case/shapes/__init__.py)."""
-        return cls(cfg.particles.dx, tuple(cfg.domain.min), cfg.particles.fill, ground)
+        site = cfg.site
+        return cls(cfg.particles.dx, tuple(cfg.domain.min), cfg.particles.fill, ground,
+                   site.crs if site is not None else None, tuple(site.origin) if site is not None else (0.0, 0.0, 0.0))
 
 
 class FluidShape(ABC):
