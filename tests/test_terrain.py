@@ -425,3 +425,10 @@ def test_a_csv_whose_x_does_not_increase_is_refused_naming_the_file(tmp_path):
         build_case(case_2d(tmp_path, 'file = "bed.csv"\n'))
     (path, message), = err.value.problems
     assert path == "file" and "bed.csv" in message and "increase" in message
+
+
+def test_a_raster_without_a_crs_under_a_site_is_taken_to_be_in_the_site_crs(tmp_path, kerb_tif):
+    bare = write_dem(tmp_path / "bare.asc", kerb_rows(*centres()), crs=None)
+    (with_crs,) = wall_shapes(case_3d(tmp_path, kerb_tif))
+    (without,) = wall_shapes(case_3d(tmp_path, bare))
+    assert np.allclose(with_crs.positions(), without.positions(), rtol=0.0, atol=1e-6)  # the grid's text digits

@@ -75,8 +75,8 @@ def _site_crs_of(raster_crs, site: SiteFrame, file: str, field: str):
         raise _problem(field, f"{file!r}: its CRS is not one pyproj reads ({exc})") from None
     if own.equals(site.crs, ignore_axis_order=True):
         return None
-    try:
-        x, y = Transformer.from_crs(own, site.crs, always_xy=True).transform(0.0, 0.0)
+    try:  # no coordinate operation between them (an engineering CRS, say): refused here, not in GDAL's warper
+        Transformer.from_crs(own, site.crs, always_xy=True)
     except ProjError as exc:
         raise _problem(field, f"{file!r} is in {own.name}, which cannot be reprojected to the site CRS "
                        f"{site.crs.name} ({exc})") from None

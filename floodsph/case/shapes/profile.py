@@ -6,6 +6,7 @@ from __future__ import annotations
 import functools
 import os
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -44,7 +45,7 @@ def _problem(field: str, message: str) -> CaseConfigError:
 
 @functools.lru_cache(maxsize=16)
 def _csv_profile(file: str, stamp: tuple[int, int]) -> BedProfile:
-    text = open(file, encoding="utf-8").read().splitlines()
+    text = Path(file).read_text(encoding="utf-8").splitlines()
     rows = [(k + 1, line) for k, line in enumerate(text) if line.strip()]
     points = []
     for n, (line_no, line) in enumerate(rows):
