@@ -53,9 +53,9 @@ def surface_columns(surface: Surface, origin: Sequence[float], dx: float, layers
 
     Column c holds particles at z = top_c − (m + ½)·dx for every m ≥ 0 with z > floor_c − layers·dx, i.e.
     count_c = ceil((top_c − floor_c)/dx + layers − ½) (``layers`` of them on flat ground): a column next to lower
-    ground reaches as deep as that ground's own layers, so a step's face (a kerb) is covered as thickly as the
-    ground, over the kernel's reach (``layers`` columns) behind the face. Features narrower than dx between
-    column centres are not resolved."""
+    ground reaches (to within dx) as deep as that ground's own layers, so a step's face (a kerb) is covered as
+    thickly as the ground, over the kernel's reach (``layers`` columns) behind the face. Features narrower than
+    dx between column centres are not resolved."""
     lower, upper = np.asarray(surface.lower, float), np.asarray(surface.upper, float)
     o = np.asarray(origin, float)
     first = np.ceil((lower - o) / dx - TOL).astype(np.int64)
