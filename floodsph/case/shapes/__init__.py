@@ -19,7 +19,9 @@ from floodsph.case.shapes import (  # noqa: F401 (each registers its shapes)
     mesh,
     plate,
     polygon,
+    profile,
     segment,
+    terrain,
 )
 from floodsph.case.shapes.base import FLUID_SHAPES, WALL_SHAPES, FluidShape, Lattice, WallShape
 

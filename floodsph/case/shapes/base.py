@@ -46,6 +46,16 @@ class Lattice:
     solid: Callable[[np.ndarray], np.ndarray] | None = field(default=None, compare=False)
 
     @property
+    def site_crs(self) -> str | None:
+        """The [site] CRS as WKT (a hashable key for the data readers' caches), None without a [site]."""
+        return self.site.crs.to_wkt() if self.site is not None and self.site.crs is not None else None
+
+    @property
+    def site_origin(self) -> tuple[float, ...]:
+        """The [site] origin (E, N, Z) [m] of the case frame's (0, 0, 0); zeros without a [site]."""
+        return tuple(float(c) for c in self.site.origin) if self.site is not None else (0.0, 0.0, 0.0)
+
+    @property
     def dim(self) -> int:
         """Spatial dimension (2 or 3)."""
         return len(self.origin)
