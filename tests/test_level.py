@@ -121,7 +121,8 @@ def test_the_walls_give_the_height_water_stands_on_and_none_beside_them():
                                   "radius": 0.02}]))
     plate, block, tank, shaft, pipe = wall_shapes(cfg)
     xy = np.array([[0.05, 0.05], [0.2, 0.15], [0.32, 0.22], [0.1, 0.1], [0.45, 0.05]])
-    np.testing.assert_array_equal(plate.bed_height(xy), [0.01, np.nan, 0.01, 0.01, np.nan])  # the manhole: none
+    # over the manhole too: water at rest stands on the opening's face (its open boundary's)
+    np.testing.assert_array_equal(plate.bed_height(xy), [0.01, 0.01, 0.01, 0.01, np.nan])
     np.testing.assert_array_equal(block.bed_height(xy), [np.nan, np.nan, 0.03, np.nan, np.nan])  # its top
     np.testing.assert_array_equal(tank.bed_height(xy), [0.0, 0.0, 0.0, 0.0, np.nan])  # its floor
     np.testing.assert_array_equal(shaft.bed_height(xy), [np.nan, np.nan, np.nan, -0.03, np.nan])  # its bottom

@@ -300,8 +300,9 @@ def test_a_block_standing_on_the_terrain_does_not_double_its_particles(tmp_path,
 
 
 def _refusal(tmp_path, dem, **kw) -> CaseConfigError:
+    """The problems of loading (the shape reads its DEM when the case is validated) the case on ``dem``."""
     with pytest.raises(CaseConfigError) as err:
-        build_case(case_3d(tmp_path, dem, **kw))
+        case_3d(tmp_path, dem, **kw)
     return err.value
 
 
@@ -311,7 +312,7 @@ def test_nodata_inside_the_window_is_refused_naming_the_file_and_where(tmp_path)
     dem = write_dem(tmp_path / "holes.tif", z, nodata=-9999.0)
     err = _refusal(tmp_path, dem)
     (path, message), = err.problems
-    assert path == "file" and "holes.tif" in message and "nodata" in message
+    assert path == "wall[0].file" and "holes.tif" in message and "nodata" in message
     assert f"({WEST + 0.25:.6g}, {SOUTH + 0.65:.6g})" in message
     # a window that keeps clear of it (the bilinear patches it needs) builds
     build_case(case_3d(tmp_path, dem, window=[WEST + 0.45, SOUTH, WEST + 1.2, SOUTH + 1.2],
@@ -322,12 +323,12 @@ def test_a_raster_whose_crs_cannot_be_reprojected_is_refused_naming_the_file(tmp
     local = CRS.from_wkt('LOCAL_CS["site grid",UNIT["metre",1],AXIS["X",EAST],AXIS["Y",NORTH]]')
     dem = write_dem(tmp_path / "local.tif", kerb_rows(*centres()), crs=local)
     (path, message), = _refusal(tmp_path, dem).problems
-    assert path == "file" and "local.tif" in message and "cannot be reprojected" in message
+    assert path == "wall[0].file" and "local.tif" in message and "cannot be reprojected" in message
 
 
 def test_a_window_outside_the_raster_is_refused_naming_the_window(tmp_path, kerb_tif):
     (path, message), = _refusal(tmp_path, kerb_tif, window=[WEST + 5, SOUTH, WEST + 6, SOUTH + 1]).problems
-    assert path == "window" and "does not overlap" in message and "kerb.tif" in message
+    assert path == "wall[0].window" and "does not overlap" in message and "kerb.tif" in message
 
 
 def test_a_missing_dem_is_refused_on_load_naming_the_field(tmp_path):
@@ -346,9 +347,10 @@ def test_the_command_line_refuses_bad_terrain_data_with_exit_2_before_any_comput
     z = kerb_rows(*centres())
     z[0, 0] = -9999.0
     dem = write_dem(tmp_path / "holes.asc", z, nodata=-9999.0)
-    case_3d(tmp_path, dem)
+    with pytest.raises(CaseConfigError):
+        case_3d(tmp_path, dem)  # writes case.toml, then loads it
     code, _, err = run_cli(["run", tmp_path / "case.toml", "--out", tmp_path / "run", "--no-progress"])
-    assert code == 2 and "file:" in err and "nodata" in err and "holes.asc" in err
+    assert code == 2 and "wall[0].file:" in err and "nodata" in err and "holes.asc" in err
     assert not (tmp_path / "run").exists()
 
 
@@ -401,7 +403,7 @@ def test_a_2d_profile_case_builds_and_its_bed_follows_the_csv(tmp_path):
 
 
 def test_a_profile_along_a_transect_is_the_dem_sampled_along_it(tmp_path, tilt_tif):
-    start, end = np.array([WEST + 0.05, SOUTH + 0.1]), np.array([WEST + 1.0, SOUTH + 0.9])
+    start, end = np.array([WEST + 0.05, SOUTH + 0.1]), np.array([WEST + 0.9, SOUTH + 0.7])  # 1.04 m: in the domain
     site = f'\n[site]\ncrs = "EPSG:27700"\norigin = [{WEST}, {SOUTH}, 5.0]\n'
     cfg = case_2d(tmp_path, f'transect = [{start.tolist()}, {end.tolist()}]\nraster = "tilt.tif"\n', site=site)
     (shape,) = wall_shapes(cfg)
@@ -422,9 +424,9 @@ def test_a_profile_needs_a_csv_or_a_transect_with_its_raster(tmp_path):
 def test_a_csv_whose_x_does_not_increase_is_refused_naming_the_file(tmp_path):
     (tmp_path / "bed.csv").write_text("0,0\n0.6,0\n0.5,0.1\n")
     with pytest.raises(CaseConfigError) as err:
-        build_case(case_2d(tmp_path, 'file = "bed.csv"\n'))
+        case_2d(tmp_path, 'file = "bed.csv"\n')
     (path, message), = err.value.problems
-    assert path == "file" and "bed.csv" in message and "increase" in message
+    assert path == "wall[0].file" and "bed.csv" in message and "increase" in message
 
 
 def test_a_raster_without_a_crs_under_a_site_is_taken_to_be_in_the_site_crs(tmp_path, kerb_tif):

@@ -205,9 +205,23 @@ def place_openings_at_nodes(data: dict, case_dir, validate) -> dict:
             continue
         xy[i] = frame.to_case(np.asarray(coords[node], float))
         o["center"] = [float(xy[i][0]), float(xy[i][1]), 0.0]
+        domain = data.get("domain") if isinstance(data.get("domain"), dict) else {}
+        lo, hi = domain.get("min"), domain.get("max")
+        if (isinstance(lo, list) and isinstance(hi, list) and len(lo) == len(hi) == 3
+                and all(isinstance(c, (int, float)) for c in lo + hi)
+                and not all(lo[a] <= xy[i][a] <= hi[a] for a in range(2))):
+            problems.append((f"open_boundary[{i}].center", f"its SWMM node {node!r} lies at [{xy[i][0]:g}, "
+                             f"{xy[i][1]:g}] m in the case frame, outside the domain: give center, or check the "
+                             "[site] origin and the network's [COORDINATES]"))
     if problems:
         raise CaseConfigError(problems)
-    cfg = validate(data)
+    # the ground under the nodes is the terrain's without the holes these openings will cut in it
+    names = {data["open_boundary"][i].get("name") for i in xy}
+    ground_case = copy.deepcopy(data)
+    for w in ground_case.get("wall") or []:
+        if isinstance(w, dict) and isinstance(w.get("openings"), list):
+            w["openings"] = [o for o in w["openings"] if not (isinstance(o, dict) and o.get("boundary") in names)]
+    cfg = validate(ground_case)
     from floodsph.case.shapes import case_lattice
     from floodsph.config.load import resolve_data_files
 

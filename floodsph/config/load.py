@@ -258,8 +258,8 @@ def load_case_config(
             maps["interval"] = min(maps["interval"], float(t_end))
         if isinstance(tsec.get("output_times"), list):
             tsec["output_times"] = [t for t in tsec["output_times"] if not isinstance(t, (int, float)) or t <= t_end]
-    absolute_data_files(data, path.parent)  # before validation: a mesh's bounds are checked on the file itself
     try:
+        absolute_data_files(data, path.parent)  # before validation: a mesh's bounds are checked on the file itself
         from floodsph.case.site import place_openings_at_nodes, unplaced_openings  # the site's files place them
 
         if unplaced_openings(data):
@@ -299,15 +299,23 @@ def absolute_data_files(data: dict[str, Any], base: Path) -> None:
     """Make the data files (:data:`DATA_FILE_FIELDS`) of the parsed [[wall]] and [[fluid]] tables ``data``
     absolute, relative to ``base`` (the case file's folder), before validation: a shape whose validation reads
     its file (a mesh's bounds, case/shapes/mesh.py) finds it wherever floodsph runs from. Anything that is not
-    a table or a string is left to the validation to report."""
+    a table or a string is left to the validation to report; a file that is not there is a CaseConfigError
+    naming its field."""
+    problems = []
     for section in ("wall", "fluid"):
         entries = data.get(section)
-        for entry in entries if isinstance(entries, list) else ():
+        for j, entry in enumerate(entries if isinstance(entries, list) else ()):
             for name in DATA_FILE_FIELDS:
                 value = entry.get(name) if isinstance(entry, dict) else None
                 if isinstance(value, str) and value:
                     f = Path(value).expanduser()
-                    entry[name] = str(f if f.is_absolute() else base / f)
+                    f = f if f.is_absolute() else base / f
+                    entry[name] = str(f)
+                    if not f.exists():
+                        problems.append((f"{section}[{j}].{name}", f"data file {str(f)!r} not found (the path is "
+                                         "relative to the case file)"))
+    if problems:
+        raise CaseConfigError(problems)
 
 
 def resolve_data_files(cfg: CaseConfig, base: Path, source: str | None = None) -> None:

@@ -492,9 +492,17 @@ class PlateOpening(_Model):
     radius: float | None = Field(None, gt=0, description="Circle: radius in m (> 0).")
     min: Vec2 | None = Field(None, description="Rectangle: lower corner [x, y] in m (with max).")
     max: Vec2 | None = Field(None, description="Rectangle: upper corner [x, y] in m (> min).")
+    boundary: str | None = Field(None, description="Instead of a circle or rectangle: the name of an upward-facing "
+                                 "3D [[open_boundary]] whose disk or rectangle this opening is (its centre may be "
+                                 "placed at a SWMM node's coordinates); resolved when the case is loaded.")
 
     @model_validator(mode="after")
     def _form(self) -> "PlateOpening":
+        if self.boundary is not None:
+            if any(v is not None for v in (self.center, self.radius, self.min, self.max)):
+                raise CaseConfigError([("boundary", "an opening is a boundary's, or a circle or rectangle of its "
+                                        "own, not both")])
+            return self
         circle = self.center is not None or self.radius is not None
         rectangle = self.min is not None or self.max is not None
         if circle == rectangle:
@@ -645,6 +653,8 @@ class WallPlate(_Wall):
     def _extent(self) -> "WallPlate":
         _check_max_gt_min(self.min, self.max)
         for k, o in enumerate(self.openings):  # an opening is a hole in this plate, so it lies within it
+            if o.boundary is not None:  # placed with its boundary (resolve_boundary_openings)
+                continue
             lo, hi = ((o.min, o.max) if o.radius is None else
                       ([c - o.radius for c in o.center], [c + o.radius for c in o.center]))
             if any(a < b - OPENING_TOL for a, b in zip(lo, self.min)) or any(
@@ -740,6 +750,11 @@ class WallTerrain(_Wall):
         "in m in the site CRS (E, N; the case frame without a [site]); default the whole raster. The terrain "
         "covers the lattice cells wholly inside it (and inside the raster's cell-centre hull); its particles "
         "must lie in the domain.")
+
+    openings: list[PlateOpening] = Field(
+        default_factory=list, description="Where the terrain is left out: circles {center = [x, y], radius = r}, "
+        "rectangles {min = [x, y], max = [x, y]} [m, case frame], or {boundary = \"<open boundary name>\"}: the hole "
+        "of that upward-facing [[open_boundary]]'s disk or rectangle, wherever it is placed (a manhole; default []).")
 
     @model_validator(mode="after")
     def _window(self) -> "WallTerrain":
@@ -1321,10 +1336,38 @@ class CaseConfig(_Model):
             self.walls.fallback = "hydrostatic"
         problems = [p for s in ("fluid", "wall") for j, e in enumerate(getattr(self, s)) if isinstance(e, _MeshGeometry)
                     for p in CaseConfigError(e.place_in(self.site)).prefixed((s, j))]  # a georeferenced mesh
+        problems += resolve_boundary_openings(self)
         problems = problems or _problems(self) + map_problems(self)
         if problems:
             raise CaseConfigError(problems)
         return self
+
+
+def resolve_boundary_openings(cfg: CaseConfig) -> list[tuple[str, str]]:
+    """Give every wall opening {boundary = name} the disk (center, radius) or rectangle (min, max) of that
+    [[open_boundary]] in the x–y plane, in place (``boundary`` then cleared: the resolved case says where the
+    hole is); the problems as (field, message): an unknown name, an opening that is not a horizontal 3D disk
+    or rectangle facing up."""
+    zones = {o.name: o for o in cfg.open_boundary}
+    out = []
+    for j, w in enumerate(cfg.wall):
+        for k, o in enumerate(getattr(w, "openings", None) or []):
+            if getattr(o, "boundary", None) is None:
+                continue
+            where, z = f"wall[{j}].openings[{k}].boundary", zones.get(o.boundary)
+            if z is None:
+                out.append((where, f"{o.boundary!r} is not an [[open_boundary]] name (names: "
+                            f"{', '.join(zones) or 'none'})"))
+            elif z.center is None or len(z.normal) != 3 or abs(z.normal[2]) < 1.0 - 1e-9:
+                out.append((where, f"open boundary {o.boundary!r} is not a 3D opening facing up or down (a disk or "
+                            "rectangle with normal [0, 0, ±1]): its hole in a bed is not defined"))
+            elif z.radius is not None:
+                o.center, o.radius, o.boundary = [z.center[0], z.center[1]], z.radius, None
+            else:
+                a, b = z.half_sizes
+                o.min, o.max = [z.center[0] - a, z.center[1] - b], [z.center[0] + a, z.center[1] + b]
+                o.boundary = None
+    return out
 
 
 def _outside(lo: list[float], hi: list[float], dom: Domain, what: str = "") -> str | None:

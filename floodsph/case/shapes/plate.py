@@ -12,7 +12,7 @@ from floodsph.case.geometry import TOL, box_fill, exact_box_spacing
 from floodsph.case.shapes.base import WallShape, register_wall
 
 
-def _in_openings(xy: np.ndarray, openings, tol: float) -> np.ndarray:
+def in_openings(xy: np.ndarray, openings, tol: float) -> np.ndarray:
     """Mask of horizontal points (n, 2) [m] inside any circle {center, radius} or rectangle {min, max}."""
     out = np.zeros(len(xy), bool)
     for o in openings:
@@ -27,7 +27,7 @@ def plate_wall(lo, hi, z: float, dx: float, layers: int, openings=()) -> np.ndar
     """Wall particles [m] of a horizontal plate over [lo, hi] (x, y) with its top at z: layer k at
     z − (k + ½)·dx, the plate's exact fill (:func:`box_fill`) over it, none whose (x, y) is in an opening."""
     xy = box_fill(lo, hi, dx)
-    xy = xy[~_in_openings(xy, openings, -TOL * dx)]
+    xy = xy[~in_openings(xy, openings, -TOL * dx)]
     return np.concatenate([np.column_stack([xy, np.full(len(xy), z - (k + 0.5) * dx)]) for k in range(layers)])
 
 
@@ -42,15 +42,16 @@ def in_plate_band(pos: np.ndarray, lo, hi, z: float, band: float, openings, dx: 
     tol = TOL * dx
     xy = pos[:, :2]
     over = np.all((xy > np.asarray(lo) - tol) & (xy < np.asarray(hi) + tol), axis=1)
-    return over & ~_in_openings(xy, openings, tol) & (pos[:, 2] > z - band - tol) & (pos[:, 2] < z - tol)
+    return over & ~in_openings(xy, openings, tol) & (pos[:, 2] > z - band - tol) & (pos[:, 2] < z - tol)
 
 
-def plate_top(xy: np.ndarray, lo, hi, z: float, openings, dx: float) -> np.ndarray:
+def plate_top(xy: np.ndarray, lo, hi, z: float, dx: float) -> np.ndarray:
     """Height ``z`` [m] of a plate's top over the horizontal points ``xy`` (n, 2) strictly over [lo, hi] (to
-    1e-6·dx) and in none of its openings (grown by 1e-6·dx), NaN elsewhere."""
+    1e-6·dx), NaN elsewhere; over its openings too: water at rest stands on an opening's face (an open
+    boundary's, a manhole's)."""
     tol = TOL * dx
     over = np.all((xy > np.asarray(lo) + tol) & (xy < np.asarray(hi) - tol), axis=1)
-    return np.where(over & ~_in_openings(xy, openings, tol), float(z), np.nan)
+    return np.where(over, float(z), np.nan)
 
 
 def plate_wall_ghosts(pos: np.ndarray, z: float) -> tuple[np.ndarray, np.ndarray]:
@@ -92,7 +93,7 @@ class PlateWall(WallShape):
     def bed_height(self, xy: np.ndarray) -> np.ndarray:
         """Its top z over [min, max], NaN in an opening (water there stands on what lies below)."""
         w = self.model
-        return plate_top(np.asarray(xy, float), w.min, w.max, w.z, w.openings, self.lattice.dx)
+        return plate_top(np.asarray(xy, float), w.min, w.max, w.z, self.lattice.dx)
 
     def budget_counts(self, walls: Sequence[WallShape]) -> tuple[float, ...]:
         """The plate's area less its openings' over dx², × layers."""

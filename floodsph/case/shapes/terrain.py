@@ -17,6 +17,7 @@ import numpy as np
 from floodsph.case.dem import ElevationGrid, elevation_grid, nodata_problem
 from floodsph.case.geometry import TOL
 from floodsph.case.shapes.base import WallShape, register_wall
+from floodsph.case.shapes.plate import in_openings
 from floodsph.case.site import SiteFrame
 from floodsph.config.errors import CaseConfigError
 
@@ -156,9 +157,8 @@ class ColumnWall(WallShape):
     """A wall in columns under a surface (:func:`surface_columns`): the ground other shapes stand on
     (``terrain``); off the lattice vertically, so it joins other walls by distance. Each particle's cell is
     dx^dim; its band is z in (floor − layers·dx, z_s(h)) over its columns, its solid everything under the surface
-    there. Its band's bounds are not known from the entry alone (the data file is read when the case is built,
-    after load has resolved it against the case file): NaN, and build_case checks the particles against the
-    domain."""
+    there; an opening (3D: ``openings``) has no column, band, solid or bed. Its band's bounds are read from the data
+    file (load makes the file's path absolute before the case is validated)."""
 
     joins_by_distance = True
     terrain = True
@@ -175,8 +175,13 @@ class ColumnWall(WallShape):
 
     @functools.cached_property
     def columns(self) -> Columns:
-        return surface_columns(self.surface(), self.origin, self.lattice.dx, self.layers,
+        """The surface's columns; none (count 0) in the entry's openings (a manhole's hole, 3D)."""
+        cols = surface_columns(self.surface(), self.origin, self.lattice.dx, self.layers,
                                str(getattr(self.model, self.field)), self.field)
+        openings = getattr(self.model, "openings", None) or []
+        if openings:
+            cols.counts[in_openings(cols.centres, openings, -TOL * self.lattice.dx)] = 0
+        return cols
 
     def positions(self) -> np.ndarray:
         return column_particles(self.columns, self.lattice.dx)
@@ -187,10 +192,14 @@ class ColumnWall(WallShape):
     def ghosts(self, pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return column_ghosts(self.columns, self.surface(), pos, self.lattice.dx, self.origin)
 
-    def _over(self, pos: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(column index, over a column, surface z [m]) of the points ``pos``."""
+    def _over(self, pos: np.ndarray, openings: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(column index, over a column, surface z [m]) of the points ``pos``; not over a column in an opening
+        (nor over the opening itself), unless ``openings``."""
         k = self.lattice.dim - 1
         c, ok = column_of(self.columns, pos[:, :k], self.lattice.dx, self.origin)
+        holes = getattr(self.model, "openings", None) or []
+        if holes and not openings:
+            ok &= (self.columns.counts[c] > 0) & ~in_openings(pos[:, :k], holes, TOL * self.lattice.dx)
         z = np.full(len(pos), np.nan)
         if ok.any():
             z[ok] = self.surface().height(pos[ok, :k])
@@ -208,13 +217,23 @@ class ColumnWall(WallShape):
             return ok & (pos[:, -1] < zs - TOL * self.lattice.dx)
 
     def bed_height(self, xy: np.ndarray) -> np.ndarray:
+        """The surface, over an opening too: water at rest stands on an opening's face (an open boundary's)."""
         xy = np.asarray(xy, float).reshape(len(xy), -1)
-        _, ok, zs = self._over(np.column_stack([xy, np.zeros(len(xy))]))
+        _, ok, zs = self._over(np.column_stack([xy, np.zeros(len(xy))]), openings=True)
         return np.where(ok, zs, np.nan)
 
     def band_bounds(self) -> tuple[list[float], list[float]]:
-        nan = [math.nan] * self.lattice.dim
-        return nan, list(nan)
+        """The columns' cells: their horizontal extent, from the deepest particle's cell bottom to the highest
+        surface."""
+        cols, dx = self.columns, self.lattice.dx
+        full = cols.counts > 0
+        if not full.any():
+            nan = [math.nan] * self.lattice.dim
+            return nan, list(nan)
+        c = cols.centres[full]
+        lo = [*(c.min(axis=0) - 0.5 * dx), float((cols.top[full] - cols.counts[full] * dx).min())]
+        hi = [*(c.max(axis=0) + 0.5 * dx), float(cols.top[full].max())]
+        return [float(v) for v in lo], [float(v) for v in hi]
 
     def budget_counts(self, walls: Sequence[WallShape]) -> tuple[float, ...]:
         """The columns' particle counts (the data file read, as the build reads it, without the particles)."""
