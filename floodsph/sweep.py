@@ -412,6 +412,33 @@ def run_sweep(case: str | None = None, vary: Iterable[str | tuple[str, list]] = 
     return ordered
 
 
+def run_spec(spec: SweepSpec, out: Path, todo: Sequence[str], workers: int | None = None,
+             scheduler: str | None = None, progress: bool = True, log=print) -> list[dict]:
+    """Run the members of ``spec`` whose ids are in ``todo`` into ``out/<member id>/`` on the sweep's
+    machinery (``workers``, ``spec.threads_per_run``, ``scheduler`` as for :func:`run_sweep`), for a
+    caller that decides itself which members are done (``floodsph validate --ensemble``). Writes
+    ``out/sweep.toml`` (``spec``) and ``out/results.csv``, keeping the earlier rows of the members not
+    run; returns the rows in member order. Raises CaseConfigError naming the member before anything
+    runs; KeyboardInterrupt as :func:`run_sweep`."""
+    out = Path(out)
+    if spec.threads_per_run < 1:
+        raise SweepError(f"--threads-per-run must be >= 1, got {spec.threads_per_run}")
+    check_members(spec)
+    run = [m for m in spec.members if m.id in set(todo)]
+    previous = {r["member"]: r for r in read_results(out)}
+    rows = {m.id: previous.get(m.id, {"member": m.id, **{k: _cell(v) for k, v in m.values.items()},
+                                      "status": "completed", "message": "run before"})
+            for m in spec.members if m not in run}
+    out.mkdir(parents=True, exist_ok=True)
+    spec_toml = spec.to_toml()
+    atomic_write_text(out / SWEEP_FILE, spec_toml)
+    if run:
+        _execute(spec, spec_toml, run, out, rows, workers, scheduler, progress, log)
+    ordered = [rows[m.id] for m in spec.members if m.id in rows]
+    write_results(out, ordered, spec, figure=False)
+    return ordered
+
+
 def _execute(spec, spec_toml, todo, out, rows, workers, scheduler, progress, log) -> None:
     """Submit the members to Dask; collect rows as they finish; on Ctrl-C record the rest as interrupted."""
     from distributed import Client, LocalCluster, as_completed

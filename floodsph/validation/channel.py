@@ -95,13 +95,13 @@ def score_channel(run_dir: Path, problem: Problem, n: int = N_STATIONS):
     u_mean = float(np.mean(s["u_mid"])) if s["t"].size else nan
     u_err = 100.0 * abs(u_mean - s["u_in"]) / s["u_in"]
     metrics.append(Metric(f"imposed inlet velocity {s['u_in']:g} m/s / SPH mean velocity", None, nan, u_err,
-                          tol, judged(u_err), int(s["t"].size),
+                          tol, judged(u_err), int(s["t"].size), expected=s["u_in"], scored=u_mean,
                           detail=f"ū = {u_mean:.5g} m/s over x ∈ [{prm.mid[0]:g}, {prm.mid[1]:g}] L, {window}"))
     scale = s["rho0"] * s["c0"] * s["u_in"]
     p_mean = float(np.mean(s["p_outlet"])) if s["t"].size else nan
     p_err = 100.0 * abs(p_mean - s["p_imposed"]) / scale
     metrics.append(Metric(f"imposed outlet pressure {s['p_imposed']:g} Pa / SPH fitted p(L)", None, nan, p_err,
-                          tol, judged(p_err), int(s["t"].size),
+                          tol, judged(p_err), int(s["t"].size), expected=s["p_imposed"], scored=p_mean,
                           detail=f"p(L) = {p_mean:.4g} Pa (scale ρ0 c0 U = {scale:.4g} Pa), fitted slope "
                                  f"{np.mean(s['dpdx']) if s['t'].size else nan:.4g} Pa/m, {window}"))
     mb = mass_balance(Path(run_dir))
@@ -111,6 +111,7 @@ def score_channel(run_dir: Path, problem: Problem, n: int = N_STATIONS):
         err = 100.0 * abs(slope - q) / q
         metrics.append(Metric(f"imposed mass flux ρ0 U H = {q:g} kg/s per m / SPH mass flux {side}", None, nan, err,
                               tol, judged(err), int(np.sum(mb["time_s"] >= t0 - 1e-9)) if mb else 0,
+                              expected=q, scored=slope,
                               detail=f"slope of {key} = {slope:.5g} kg/s per m over t ≥ {t0:g} s"))
     lines = [{"x": s["t"], "y": s["p_outlet"], "label": "SPH fitted p(L)", "color": SPH_COLOR, "lw": 1.5},
              {"x": s["t"], "y": np.full(s["t"].shape, s["p_imposed"]), "label": "imposed", "color": "k", "ls": "--"}]

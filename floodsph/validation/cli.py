@@ -17,6 +17,14 @@ from floodsph.argtypes import (
 from floodsph.validation.problems import N_STATIONS, PROBLEMS, Problem
 
 DEFAULT_OUT = Path("runs") / "validation"
+
+
+def ensemble_size(text: str) -> int:
+    """``--ensemble N``: an integer N ≥ 2 (argparse type)."""
+    n = positive_int(text)
+    if n < 2:
+        raise argparse.ArgumentTypeError(f"{text!r}: an ensemble needs N >= 2 members")
+    return n
 EXIT_OK = 0
 EXIT_FAILED = 1  #: a judged metric failed (or a run is missing)
 EXIT_BAD_INPUT = 2  #: unknown problem name, or a case failed validation
@@ -114,15 +122,30 @@ def member_cost(costs: list[dict]) -> dict:
 
 def validate(names=None, out: Path | None = None, dx: float | None = None, json_path: Path | None = None,
              score_only: Path | None = None, overrides=(), progress: bool = True, n: int = N_STATIONS,
-             figures: bool = True, log=print) -> tuple[list, Path, int]:
+             figures: bool = True, log=print, ensemble: int | None = None, perturb=(), workers: int | None = None,
+             threads_per_run: int = 1, scheduler: str | None = None) -> tuple[list, Path, int]:
     """Run (unless ``score_only``) and score the named problems (all by default), write the report.
 
     Runs go to ``out/<name>`` (``out`` default ``runs/validation``); with ``score_only`` the run
     folders ``score_only/<name>`` are scored as they are and the report goes to ``out`` (default
     ``score_only``). Returns (results, report path, exit code: 0 all judged metrics pass, 1 one
-    failed or a run is missing, 2 bad input, 3 a run went unstable)."""
-    from floodsph.validation.report import write_report
+    failed or a run is missing, 2 bad input, 3 a run went unstable).
+
+    ``ensemble`` N (or ``perturb``, ``--perturb KEY=V1,...`` texts, N values each): every problem runs
+    as N members into ``out/<name>/member-<i>/`` on the sweep machinery (``workers``,
+    ``threads_per_run``, ``scheduler``), members finished before are read, and each problem is judged
+    on the members' median (:mod:`floodsph.validation.ensemble`). Raises EnsembleError for bad
+    ensemble flags or folders, before anything runs."""
     from floodsph.validation.results import ProblemResult
+
+    if ensemble is not None or perturb:
+        return _validate_ensemble(names, out, dx, json_path, score_only, overrides, progress, n, figures, log,
+                                  ensemble, perturb, workers, threads_per_run, scheduler)
+    if workers is not None or scheduler is not None or threads_per_run != 1:
+        from floodsph.validation.ensemble import EnsembleError
+
+        raise EnsembleError("--workers, --threads-per-run and --scheduler run the members of an ensemble: "
+                            "give --ensemble N")
 
     names = list(names) if names else list(PROBLEMS)
     unknown = [nm for nm in names if nm not in PROBLEMS]
@@ -149,6 +172,14 @@ def validate(names=None, out: Path | None = None, dx: float | None = None, json_
         results.append(res)
         verdict = {True: "pass", False: "FAIL", None: "report only"}[res.passed]
         log(f"validate: {name}: {verdict}" + (f" ({res.status}: {res.message})" if res.status != "ok" else ""))
+    return _finish(results, out, dx, json_path, score_only, overrides, figures)
+
+
+def _finish(results: list, out: Path, dx, json_path, score_only, overrides, figures: bool,
+            extra_header: dict | None = None) -> tuple[list, Path, int]:
+    """Write the report (and JSON) of ``results``; returns (results, report path, exit code)."""
+    from floodsph.validation.report import write_report
+
     header = {"mode": f"score-only from {score_only}" if score_only is not None else f"runs in {out}",
               "Δl": f"{dx:g} m for every problem" if dx is not None else "each case file's"}
     try:
@@ -159,6 +190,7 @@ def validate(names=None, out: Path | None = None, dx: float | None = None, json_
         pass
     if overrides:
         header["overrides"] = ", ".join(f"`{o}`" for o in overrides)
+    header.update(extra_header or {})
     report = write_report(results, out, json_path=json_path, figures=figures, header=header,
                           target_dx={nm: p.target_dx for nm, p in PROBLEMS.items() if p.target_dx})
     code = EXIT_OK
@@ -171,16 +203,77 @@ def validate(names=None, out: Path | None = None, dx: float | None = None, json_
     return results, report, code
 
 
+def _validate_ensemble(names, out, dx, json_path, score_only, overrides, progress, n, figures, log, ensemble,
+                       perturb, workers, threads_per_run, scheduler) -> tuple[list, Path, int]:
+    """:func:`validate` with ``ensemble`` / ``perturb``: every problem as an ensemble (its docstring)."""
+    from floodsph.validation.ensemble import (
+        describe_perturbation,
+        ensemble_spec,
+        member_values,
+        merged_spec,
+        parse_perturb,
+        run_ensemble,
+        score_ensemble,
+    )
+    from floodsph.validation.results import ProblemResult
+
+    n_members, perturb_values = parse_perturb(list(perturb), ensemble)
+    names = list(names) if names else list(PROBLEMS)
+    unknown = [nm for nm in names if nm not in PROBLEMS]
+    if unknown:
+        raise KeyError(f"unknown validation problem(s): {', '.join(unknown)}; known: {', '.join(PROBLEMS)}")
+    if out is None:
+        out = Path(score_only) if score_only is not None else DEFAULT_OUT
+    out = Path(out)
+    plans = {}
+    for name in names:  # every problem's members and folder checked before anything runs
+        problem = PROBLEMS[name]
+        if problem.skip_reason:
+            continue
+        values = member_values(problem, n_members, perturb_values, dx, overrides)
+        if score_only is None:
+            merged_spec(out / name, ensemble_spec(problem, values, dx, overrides, threads_per_run))
+        plans[name] = values
+    results: list = []
+    for name in names:
+        problem = PROBLEMS[name]
+        if problem.skip_reason:
+            results.append(ProblemResult(name=name, title=problem.title, status="skipped", message=problem.skip_reason))
+            log(f"validate: {name}: skipped ({problem.skip_reason})")
+            continue
+        values = plans[name]
+        folder, statuses = (Path(score_only) if score_only is not None else out) / name, {}
+        if score_only is None:
+            statuses = run_ensemble(problem, folder, values, dx, overrides, threads_per_run, workers, scheduler,
+                                    progress, log)
+        log(f"validate: scoring the {n_members} members of {name} in {folder}")
+        res = score_ensemble(problem, folder, n_members, n, statuses, describe_perturbation(values))
+        results.append(res)
+        verdict = {True: "pass", False: "FAIL", None: "report only"}[res.passed]
+        log(f"validate: {name}: {verdict} (median of {n_members})"
+            + (f" ({res.status}: {res.message})" if res.status != "ok" else ""))
+    extra = {"ensemble": f"{n_members} members per problem (each problem's notes name the perturbation); judged "
+                         "on the members' median"}
+    return _finish(results, out, dx, json_path, score_only, overrides, figures, extra)
+
+
 def cmd_validate(args) -> int:
     """The ``validate`` subcommand (argparse ``func``)."""
+    from floodsph.validation.ensemble import EnsembleError
+
     if args.convergence:
         return _cmd_convergence(args)
     try:
         results, report, code = validate(
             args.names, out=args.out, dx=args.dx, json_path=args.json, score_only=args.score_only,
-            overrides=args.set or (), progress=not args.no_progress, n=args.n, figures=not args.no_figures)
+            overrides=args.set or (), progress=not args.no_progress, n=args.n, figures=not args.no_figures,
+            ensemble=args.ensemble, perturb=args.perturb or (), workers=args.workers,
+            threads_per_run=args.threads_per_run, scheduler=args.scheduler)
     except KeyError as exc:
         print(f"error: {exc.args[0]}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except EnsembleError as exc:
+        print(f"error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     for r in results:
         if r.status == "skipped":
@@ -189,6 +282,7 @@ def cmd_validate(args) -> int:
         verdict = {True: "pass", False: "FAIL", None: "report"}[r.passed]
         judged = r.judged
         print(f"{r.name:<16} {verdict:<8} {sum(bool(m.passed) for m in judged)}/{len(judged)} judged metrics passed"
+              + (f" (on the median of {r.ensemble['members']} members)" if r.ensemble else "")
               + (f"  [{r.status}: {r.message}]" if r.status != "ok" else ""))
     print(f"report: {report}" + (f"; JSON: {args.json}" if args.json else ""))
     return code
@@ -232,6 +326,20 @@ def add_validate_parser(subparsers, parents=()) -> argparse.ArgumentParser:
     v.add_argument("--n", type=positive_int, default=N_STATIONS, help=f"profile stations (default {N_STATIONS})")
     v.add_argument("--no-figures", action="store_true", help="no PNG figures")
     v.add_argument("--no-progress", action="store_true", help="no progress bars")
+    v.add_argument("--ensemble", type=ensemble_size, metavar="N",
+                   help="run every problem as N ≥ 2 members differing only by a perturbation (default: the Courant "
+                        "number time.cfl in its fourth significant digit, member 0 unperturbed) into "
+                        "OUT/<name>/member-<i>/, judge the members' median and report their band; members finished "
+                        "before are reused")
+    v.add_argument("--perturb", action="append", metavar="KEY=V1,V2,...",
+                   help="with --ensemble: the field the members differ by, member i getting the i-th of N values "
+                        "(TOML values as for 'sweep --vary'; implies --ensemble N; repeatable, each with N values)")
+    v.add_argument("--workers", type=positive_int, help="with --ensemble: worker processes running the members "
+                   "(default: cores // --threads-per-run)")
+    v.add_argument("--threads-per-run", type=positive_int, default=1,
+                   help="with --ensemble: Numba threads per member (default 1)")
+    v.add_argument("--scheduler", metavar="ADDRESS", help="with --ensemble: a running Dask scheduler (tcp://host:port) "
+                   "instead of a local cluster; its workers must see OUT at the same path")
     v.add_argument("--convergence", nargs="+", type=Path, metavar="JSON",
                    help="instead of running: write OUT/convergence.md comparing the --json summaries of "
                         "runs at different Δl")

@@ -50,7 +50,7 @@ def particle_scatter(frame: dict, colour: str = "speed", max_points: int = 200_0
 
 
 def draw_panel(panel: Panel, path: Path, dpi: int = 130) -> None:
-    """Save one figure (atomically): particles coloured (walls grey), reference lines, markers."""
+    """Save one figure (atomically): particles coloured (walls grey), shaded bands, reference lines, markers."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -77,6 +77,9 @@ def draw_panel(panel: Panel, path: Path, dpi: int = 130) -> None:
         else:
             ax.scatter(sc["x"], sc["y"], s=max(s, 8.0), c="tab:blue", linewidths=0, alpha=0.5, label="SPH particles",
                        rasterized=True)
+    for b in panel.bands:  # an ensemble's members' min–max, under its median line
+        ax.fill_between(b["x"], b["lo"], b["hi"], color=b.get("color", SPH_COLOR), alpha=0.25, linewidth=0,
+                        label=b.get("label"))
     for ln in panel.lines:
         kw = {k: v for k, v in ln.items() if k not in ("x", "y", "label")}
         ax.plot(ln["x"], ln["y"], label=ln.get("label"), **kw)

@@ -130,7 +130,7 @@ def _peak_metric(T, pn, T_ref, p_ref, window: tuple[float, float], tolerance_pct
     (t_s, p_s), (t_e, p_e) = first_peak(T, pn, window), first_peak(T_ref, p_ref, window)
     err = 100.0 * (p_s - p_e) / p_e
     return Metric(reference=f"{reference}: peak", time=None, rmse_m=float("nan"), mpe_pct=abs(err),
-                  tolerance_mpe_pct=tolerance_pct, passed=bool(judge(abs(err), tolerance_pct)),
+                  tolerance_mpe_pct=tolerance_pct, passed=bool(judge(abs(err), tolerance_pct)), expected=p_e, scored=p_s,
                   n_points=1, detail=(f"peak p/(ρgH) over T ∈ [{window[0]:g}, {window[1]:g}]: SPH {p_s:.3g} at T = "
                                       f"{t_s:.3g}, experiment {p_e:.3g} at T = {t_e:.3g} ({err:+.3g} %; tolerance "
                                       f"{tolerance_pct:g} %)"))
@@ -160,7 +160,7 @@ def score_gauges(run_dir: Path, problem: Problem, n: int = N_STATIONS):
             passed = bool(judge(e["pct"], tol)) if e["n"] else False
             metrics.append(Metric(
                 reference=f"{label} {c} / SPH gauge {gauge} h", time=None, rmse_m=e["rmse_m"], mpe_pct=e["pct"],
-                tolerance_mpe_pct=tol, passed=passed, n_points=e["n"],
+                tolerance_mpe_pct=tol, passed=passed, n_points=e["n"], expected=e["ref"], scored=e["num"],
                 detail=(f"RMSE = {e['pct']:.3g} % of H over {e['n']} points, T ∈ [{window[0]:g}, {window[1]:g}]; "
                         f"max |Δh| = {e['max_abs_m']:.3g} m at T = {e['T_at_max']:.3g}")))
             lines.append({"x": T_ref, "y": cols[c], "label": f"{label} {c.split('_', 2)[-1]}",

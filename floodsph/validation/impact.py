@@ -71,7 +71,7 @@ def score_impact(run_dir: Path, problem: Problem, n: int = N_STATIONS):
         passed = bool(judge(e["pct"], tol)) if e["n"] else False
         metrics.append(Metric(
             reference=f"{prm.reference_label} {column} / SPH gauge {gauge} h", time=None, rmse_m=e["rmse_m"],
-            mpe_pct=e["pct"], tolerance_mpe_pct=tol, passed=passed, n_points=e["n"],
+            mpe_pct=e["pct"], tolerance_mpe_pct=tol, passed=passed, n_points=e["n"], expected=e["ref"], scored=e["num"],
             detail=(f"RMSE = {e['pct']:.3g} % of the {depth:g} m depth over {e['n']} samples, t ∈ [{window[0]:g}, "
                     f"{window[1]:g}] s; max |Δh| = {e['max_abs_m']:.3g} m at t = {e['T_at_max']:.3g} s")))
         panels.append(Panel(
@@ -102,6 +102,7 @@ def score_impact(run_dir: Path, problem: Problem, n: int = N_STATIONS):
                 reference=f"{prm.reference_label} {column} / SPH gauge {gauge}: time of the first peak", time=None,
                 rmse_m=float("nan"), mpe_pct=100.0 * dt / t_pk_ref, tolerance_mpe_pct=tol_pct,
                 passed=bool(math.isfinite(dt) and dt <= prm.peak_tolerance_s * (1 + 1e-12)), n_points=1,
+                expected=t_pk_ref, scored=t_pk,
                 detail=(f"|Δt| = {dt:.3f} s (tolerance {prm.peak_tolerance_s:g} s = {tol_pct:.3g} % of the "
                         f"experiment's {t_pk_ref:.3f} s); {peaks}")))
         if gauge in size_tolerance:
@@ -109,7 +110,7 @@ def score_impact(run_dir: Path, problem: Problem, n: int = N_STATIONS):
             metrics.append(Metric(
                 reference=f"{prm.reference_label} {column} / SPH gauge {gauge}: size of the first peak", time=None,
                 rmse_m=float("nan"), mpe_pct=abs(err), tolerance_mpe_pct=size_tolerance[gauge],
-                passed=bool(judge(abs(err), size_tolerance[gauge])), n_points=1,
+                passed=bool(judge(abs(err), size_tolerance[gauge])), n_points=1, expected=raw_ref, scored=raw,
                 detail=(f"raw first peak SPH {raw / 1e3:.3g} kPa against the experiment's {raw_ref / 1e3:.3g} kPa "
                         f"({err:+.3g} %; tolerance {size_tolerance[gauge]:g} %), each as sampled; {peaks}")))
         e = gauge_errors(t, p_s / rho_g_depth, t_ref, p_ref_s / rho_g_depth, 1.0, window)  # in units of ρ0 g depth

@@ -119,7 +119,7 @@ def score_jet(run_dir: Path, problem: Problem, n: int = N_STATIONS):
         err, pct, tol, ok = spread_errors(s, s_ref, prm.rel_tol, prm.abs_tol_m)
         metrics.append(Metric(
             reference=f"{prm.reference_label} / SPH spread", time=t, rmse_m=err, mpe_pct=pct,
-            tolerance_mpe_pct=tol, passed=ok, n_points=1,
+            tolerance_mpe_pct=tol, passed=ok, n_points=1, expected=s_ref, scored=s,
             detail=f"SPH {s:.4g} m (any depth {s_any:.4g} m), interFoam {s_ref:.4g} m; "
                    f"tolerance max(20 %, 0.03 m) = {max(prm.rel_tol * s_ref, prm.abs_tol_m):.3g} m",
             study=f"study {study:g} m" if study is not None else ""))

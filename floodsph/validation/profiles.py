@@ -96,7 +96,7 @@ def score_profiles(run_dir: Path, problem: Problem, n: int = N_STATIONS):
                 metrics.append(Metric(
                     reference=f"{ref.name} / SPH {method}", time=t, rmse_m=r, mpe_pct=m,
                     tolerance_mpe_pct=tol, passed=judge(m, tol), n_points=used,
-                    detail=detail,
+                    detail=detail, expected=h, scored=etas[method],
                     study=(value_at_time(ref.study, t) or "") if method == ref.judged_method else ""))
             if ref.plot:
                 lines.append({"x": xs, "y": h, "label": ref.name, **ref.style})
@@ -116,7 +116,7 @@ def score_profiles(run_dir: Path, problem: Problem, n: int = N_STATIONS):
                     reference=f"{truth.name} / SPH {b.method} vs {b.label}", time=t, rmse_m=r, mpe_pct=m,
                     tolerance_mpe_pct=mb if math.isfinite(mb) else None,
                     passed=bool(math.isfinite(m) and math.isfinite(mb) and m <= mb), n_points=used,
-                    detail=f"pass = SPH MPE ≤ {b.label}'s ({mb:.3g} %)"))
+                    detail=f"pass = SPH MPE ≤ {b.label}'s ({mb:.3g} %)", expected=h_truth, scored=etas[b.method]))
                 lines.append({"x": xs, "y": h_b, "label": b.name, **b.style})
                 # how far the shallow-water answer is from SPH as well (SPH as the reference)
                 rs, ms, us = profile_errors_sampled(etas[b.method], h_b)

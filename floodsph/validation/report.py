@@ -48,9 +48,41 @@ def _cell(text: str) -> str:
     return str(text).replace("|", "\\|").replace("\n", " ")
 
 
+def _band(m) -> str:
+    """An ensemble metric's judged number: "median [min – max]" [%]."""
+    e = m.ensemble
+    return f"{_num(e.median, '.3f')} [{_num(e.min, '.3f')} – {_num(e.max, '.3f')}]"
+
+
+def _in_band(m) -> str:
+    """Where the reference lies against an ensemble metric's band (:func:`floodsph.validation.ensemble.reference_in_band`)."""
+    if m.in_band is None:
+        return "–"
+    inside, counted = m.in_band
+    if counted == 0:
+        return "no points"
+    if counted == 1:
+        return "inside" if inside else "outside"
+    return f"{inside}/{counted} points ({100.0 * inside / counted:.0f} %)"
+
+
+def _ensemble_lines(r: ProblemResult) -> list[str]:
+    """The problem's one line on the reference against the members' band, over its judged metrics."""
+    judged = [m for m in r.judged if m.in_band is not None and m.in_band[1] > 0]
+    if not judged:
+        return ["- Reference inside the band: no judged metric compares point by point"]
+    inside = sum(m.in_band[0] == m.in_band[1] for m in judged)
+    some = sum(0 < m.in_band[0] < m.in_band[1] for m in judged)
+    return [f"- Reference inside the members' band: wholly for {inside} of {len(judged)} judged metric(s), partly for "
+            f"{some}, at {sum(m.in_band[0] for m in judged)} of {sum(m.in_band[1] for m in judged)} points compared "
+            "(per metric in the table's last columns)"]
+
+
 def json_summary(results: list[ProblemResult]) -> dict:
     """``{"problems": [{"name", "dx", "wall_time_s", "metrics": [{"reference", "time", "rmse_m",
-    "mpe_pct", "tolerance_mpe_pct", "passed"}]}]}``; skipped problems are left out; NaN → null."""
+    "mpe_pct", "tolerance_mpe_pct", "passed"}]}]}``; skipped problems are left out; NaN → null. A judged
+    metric of an ensemble also has ``"ensemble": {"members", "median", "min", "max", "values"}`` (its
+    judged number [%] over the members)."""
     return {"problems": [r.to_json() for r in results if r.status != "skipped"]}
 
 
@@ -88,10 +120,17 @@ def _problem_section(r: ProblemResult, out_dir: Path, figures: bool, target_dx=N
         lines.append(f"- Note: the tolerance is set for Δl = {target_dx:g} m; this run used Δl = {r.dx:g} m.")
     for note in r.notes:
         lines.append(f"- {note}")
+    if r.ensemble:
+        lines += _ensemble_lines(r)
     lines.append("")
     if r.metrics:
         has_study = any(m.study for m in r.metrics)
+        ens = r.ensemble is not None
         head = ["time [s]", "reference / scored", "N", "RMSE [m]", "MPE [%]", "tolerance [%]", "result"]
+        if ens:
+            head = head[:3] + ["RMSE [m] (median)", "MPE [%] (median)",
+                               f"judged [%]: median [band] of {r.ensemble['members']}", "tolerance [%]",
+                               "result (median)", "reference in band"]
         if has_study:
             head.append("study (CASES.md)")
         head.append("detail")
@@ -100,6 +139,8 @@ def _problem_section(r: ProblemResult, out_dir: Path, figures: bool, target_dx=N
         for m in r.metrics:
             row = [_num(m.time, ".4g") if m.time is not None else "window", _cell(m.reference), str(m.n_points),
                    _num(m.rmse_m, ".4g"), _num(m.mpe_pct, ".3f"), _num(m.tolerance_mpe_pct, ".3g"), _verdict(m.passed)]
+            if ens:
+                row = row[:5] + [_band(m) if m.ensemble is not None else "–"] + row[5:] + [_in_band(m)]
             if has_study:
                 row.append(_cell(m.study))
             row.append(_cell(m.detail))
@@ -145,6 +186,8 @@ def write_report(results: list[ProblemResult], out_dir: Path, json_path: Path | 
         verdict = {True: "**PASS**", False: "**FAIL**", None: "report only"}[r.passed]
         if r.status != "ok":
             verdict += f" ({r.status})"
+        if r.ensemble:
+            verdict += f", median of {len(r.ensemble['scored'])}/{r.ensemble['members']} members"
         lines.append(f"| {r.name} | {_num(r.dx)} | {_int(c.get('particles'))} | {_int(c.get('steps'))} | "
                      f"{_num(r.wall_time_s, '.1f')}{' (resumed part)' if c.get('resumed_from') else ''} | "
                      f"{_num(pss / 1e6 if pss is not None else None, '.3g')} | "

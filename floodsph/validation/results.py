@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 JSON_METRIC_KEYS = ("reference", "time", "rmse_m", "mpe_pct", "tolerance_mpe_pct", "passed")
+JSON_ENSEMBLE_KEYS = ("members", "median", "min", "max", "values")  #: a judged metric's "ensemble" entry
 JSON_PROBLEM_KEYS = ("name", "dx", "wall_time_s", "metrics")
 
 
@@ -22,7 +23,15 @@ class Metric:
     ``time`` [s] is None for a metric over a time window; ``rmse_m`` [m], ``mpe_pct`` and
     ``tolerance_mpe_pct`` [%]; ``passed`` is None for report-only rows. ``n_points``, ``detail``
     and ``study`` (the study's own values, shown beside) are report-only and not written to the
-    JSON (which has exactly :data:`JSON_METRIC_KEYS`)."""
+    JSON (which has exactly :data:`JSON_METRIC_KEYS`, and ``"ensemble"`` for a judged metric of an
+    ensemble).
+
+    ``judged_value`` [%]: the number the target judges where it is not ``mpe_pct`` (the surge front's
+    maximum error); ``expected`` / ``scored``: the reference's and SPH's values at the points compared
+    (stations, reference samples, or one value), for the ensemble's reference-in-band rule
+    (:mod:`floodsph.validation.ensemble`); ``ensemble``: the members' spread of the judged number
+    (:class:`floodsph.validation.ensemble.EnsembleStats`) and ``in_band`` (reference points inside the
+    members' band, points compared), set on an ensemble's metrics only."""
 
     reference: str
     time: float | None
@@ -33,9 +42,19 @@ class Metric:
     n_points: int = 0
     detail: str = ""
     study: str = ""
+    judged_value: float | None = None
+    expected: Any = None
+    scored: Any = None
+    ensemble: Any = None
+    in_band: tuple[int, int] | None = None
+
+    @property
+    def judged_pct(self) -> float:
+        """The number the target judges [%]: ``judged_value`` where set, else ``mpe_pct``."""
+        return self.mpe_pct if self.judged_value is None else self.judged_value
 
     def to_json(self) -> dict[str, Any]:
-        return {
+        out = {
             "reference": self.reference,
             "time": _json_number(self.time),
             "rmse_m": _json_number(self.rmse_m),
@@ -43,6 +62,9 @@ class Metric:
             "tolerance_mpe_pct": _json_number(self.tolerance_mpe_pct),
             "passed": None if self.passed is None else bool(self.passed),
         }
+        if self.ensemble is not None and self.passed is not None:
+            out["ensemble"] = self.ensemble.to_json()
+        return out
 
 
 @dataclass
@@ -52,7 +74,8 @@ class Panel:
     ``scatter``: {"x", "y", "c" (colour values or None), "clabel", "cmap"} for the fluid, optional
     "wall_x", "wall_y" drawn grey; ``lines``: dicts {"x", "y", "label"} plus optional matplotlib
     keywords ("color", "ls", "lw", "marker"); ``vlines``: {"x", "label", "color", "ls"};
-    ``span``: (x0, x1) shaded; ``xlim``/``ylim``; ``equal``: equal aspect."""
+    ``span``: (x0, x1) shaded; ``xlim``/``ylim``; ``equal``: equal aspect; ``bands``: {"x", "lo",
+    "hi", "label", "color"} shaded between lo and hi (an ensemble's members' curves)."""
 
     filename: str
     title: str
@@ -66,13 +89,16 @@ class Panel:
     ylim: tuple[float, float] | None = None
     equal: bool = False
     caption: str = ""
+    bands: list[dict] = field(default_factory=list)
 
 
 @dataclass
 class ProblemResult:
     """Everything the report says about one problem. ``status``: "ok", "unstable" (scored from the
     frames written before the failure), "missing" (no run to score), "error" (bad input) or
-    "skipped" (not set up). ``dx`` [m], ``wall_time_s`` [s]."""
+    "skipped" (not set up). ``dx`` [m], ``wall_time_s`` [s]. ``ensemble``: for a problem run as an
+    ensemble, {"members": N asked, "scored": names of the members scored, "perturbation": what
+    differs between them} (None otherwise)."""
 
     name: str
     title: str = ""
@@ -86,6 +112,7 @@ class ProblemResult:
     panels: list[Panel] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
     tolerance: str = ""
+    ensemble: dict[str, Any] | None = None
 
     @property
     def judged(self) -> list[Metric]:

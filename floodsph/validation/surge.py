@@ -74,7 +74,8 @@ def score_surge(run_dir: Path, problem: Problem, n: int = N_STATIONS):
         passed = bool(judge(e["max_pct"], prm.max_rel_err_pct)) if e["n"] else False
         metrics.append(Metric(
             reference=f"{ref.label} / SPH surge front", time=None, rmse_m=e["rmse_m"], mpe_pct=e["mean_pct"],
-            tolerance_mpe_pct=prm.max_rel_err_pct, passed=passed, n_points=e["n"],
+            tolerance_mpe_pct=prm.max_rel_err_pct, passed=passed, n_points=e["n"], judged_value=e["max_pct"],
+            expected=e["Z_ref"], scored=e["Z_num"],
             detail=(f"max {e['max_pct']:.3g} % at T = {e['T_at_max']:.3g}; {e['n']} points, T ∈ [{window[0]:g}, "
                     f"{window[1]:g}]; judged on the max; SPH reaches the measured positions ΔT = "
                     f"{e['lead_T']:.2g} earlier, front speed dZ/dT {e['speed_ratio']:.3g} × the measured")))
