@@ -50,6 +50,18 @@ def test_default_members_perturb_the_courant_number_the_problem_runs_with():
     assert member_values(dry, 2, {"physics.alpha": [0.1, 0.2]}) == [{"physics.alpha": 0.1}, {"physics.alpha": 0.2}]
 
 
+def test_a_problem_of_several_runs_gets_each_run_per_member_with_its_own_overrides_and_the_perturbation():
+    from floodsph.validation.ensemble import ensemble_spec
+
+    rig = PROBLEMS["rubinato-manhole"]
+    spec = ensemble_spec(rig, [{"time.cfl": 0.2}, {"time.cfl": 0.1999}])
+    assert [m.id for m in spec.members] == [f"member-{i}/{t.name}" for i in range(2) for t in rig.members]
+    first, test = spec.members[0], rig.members[0]
+    assert first.overrides()[-1] == "time.cfl=0.2" and spec.members[len(rig.members)].values["time.cfl"] == 0.1999
+    assert [o.replace(" ", "") for o in first.overrides()[:-1]] == [o.replace(" ", "") for o in test.overrides]
+    assert spec.sets == list(rig.overrides)
+
+
 def test_ensemble_stats_are_the_median_min_max_of_the_values_in_member_order_with_nan_ranked_worst():
     s = EnsembleStats.of([3.0, 1.0, 2.0])
     assert s.to_json() == {"members": 3, "median": 2.0, "min": 1.0, "max": 3.0, "values": [3.0, 1.0, 2.0]}

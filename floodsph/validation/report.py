@@ -115,7 +115,9 @@ def _problem_section(r: ProblemResult, out_dir: Path, figures: bool, target_dx=N
             f"{_int(c.get('steps'))} steps to t = {_num(c.get('t_reached_s'))} s, wall time {_num(c.get('wall_time_s'), '.1f')} s, "
             f"{_num(pss / 1e6 if pss is not None else None, '.3g')} M particle-steps/s, {_int(c.get('threads'))} threads"
             + (f" — for the part resumed (`floodsph resume`) from t = {_num(c['resumed_from'].get('time_s'))} s only"
-               if c.get("resumed_from") else ""))
+               if c.get("resumed_from") else "")
+            + (f" — the {len(r.ensemble['scored'])} members scored together (steps and wall time summed)"
+               if r.ensemble else ""))
     if target_dx is not None and r.dx is not None and abs(r.dx - target_dx) > 1e-12:
         lines.append(f"- Note: the tolerance is set for Δl = {target_dx:g} m; this run used Δl = {r.dx:g} m.")
     for note in r.notes:
