@@ -10,7 +10,6 @@ import shutil
 
 import numpy as np
 import pytest
-from cli_runner import run_cli
 
 from floodsph.config.load import load_case_config
 from floodsph.validation.cli import score_problem
@@ -25,6 +24,8 @@ from floodsph.validation.ensemble import (
 )
 from floodsph.validation.problems import PROBLEMS
 from floodsph.validation.results import JSON_ENSEMBLE_KEYS, JSON_METRIC_KEYS, Metric, Panel
+
+from cli_runner import run_cli
 
 pytestmark = pytest.mark.usefixtures("one_numba_thread")
 

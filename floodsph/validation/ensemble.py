@@ -323,8 +323,9 @@ def combine_panels(member_panels: Sequence[Sequence[Panel]]) -> list[Panel]:
                 lo, hi, med = np.nanmin(stack, axis=0), np.nanmax(stack, axis=0), np.nanmedian(stack, axis=0)
             label = ln.get("label") or "SPH"
             color = ln.get("color", "tab:red")
-            bands.append({"x": x0, "lo": lo, "hi": hi, "color": color, "label": f"{label}: min–max of {n} members"})
-            lines.append({**ln, "y": med, "label": f"{label}: median of {n} members"})
+            k = len(curves)
+            bands.append({"x": x0, "lo": lo, "hi": hi, "color": color, "label": f"{label}: min–max of {k} members"})
+            lines.append({**ln, "y": med, "label": f"{label}: median of {k} members"})
         out.append(replace(first, lines=lines, bands=list(first.bands) + bands,
                            title=f"{first.title} — ensemble of {n}"))
     return out
