@@ -246,3 +246,8 @@ def test_perturb_gives_member_i_the_ith_value(tmp_path):
     alphas = [load_case_config(out / "hydrostatic" / f"member-{i}" / "config.toml").physics.alpha for i in range(3)]
     assert alphas == [0.02, 0.03, 0.05]
     assert "physics.alpha = 0.02, 0.03, 0.05" in (out / "report.md").read_text(encoding="utf-8")
+    # rescored without the flag, the report names the perturbation the folder's sweep.toml records
+    code, _, stderr = run_cli(["validate", "hydrostatic", "--ensemble", 3, "--score-only", out, "--out",
+                               tmp_path / "re", "--no-figures"])
+    assert code == 0, stderr
+    assert "physics.alpha = 0.02, 0.03, 0.05" in (tmp_path / "re" / "report.md").read_text(encoding="utf-8")

@@ -212,6 +212,7 @@ def _validate_ensemble(names, out, dx, json_path, score_only, overrides, progres
         member_values,
         merged_spec,
         parse_perturb,
+        recorded_values,
         run_ensemble,
         score_ensemble,
     )
@@ -247,7 +248,8 @@ def _validate_ensemble(names, out, dx, json_path, score_only, overrides, progres
             statuses = run_ensemble(problem, folder, values, dx, overrides, threads_per_run, workers, scheduler,
                                     progress, log)
         log(f"validate: scoring the {n_members} members of {name} in {folder}")
-        res = score_ensemble(problem, folder, n_members, n, statuses, describe_perturbation(values))
+        recorded = recorded_values(folder, n_members) if score_only is not None else None
+        res = score_ensemble(problem, folder, n_members, n, statuses, describe_perturbation(recorded or values))
         results.append(res)
         verdict = {True: "pass", False: "FAIL", None: "report only"}[res.passed]
         log(f"validate: {name}: {verdict} (median of {n_members})"

@@ -119,6 +119,24 @@ def describe_perturbation(values: list[dict[str, Any]]) -> str:
     return "; ".join(f"{k} = {', '.join(str(v.get(k)) for v in values)}" for k in keys)
 
 
+def recorded_values(folder: Path, n: int) -> list[dict[str, Any]] | None:
+    """The perturbation of members 0…n−1 as ``folder/sweep.toml`` records it (a problem of several runs:
+    the keys whose values differ between the members, from each member's first run); None without one."""
+    from floodsph.sweep import SWEEP_FILE, SweepSpec
+
+    toml = Path(folder) / SWEEP_FILE
+    if not toml.is_file():
+        return None
+    members = SweepSpec.from_toml(toml.read_text(encoding="utf-8")).members
+    values = []
+    for i in range(n):
+        name = member_name(i)
+        found = next((m for m in members if m.id == name or m.id.startswith(name + "/")), None)
+        values.append(dict(found.values) if found is not None else {})
+    keys = [k for k in dict.fromkeys(k for v in values for k in v) if len({repr(v.get(k)) for v in values}) > 1]
+    return [{k: v.get(k) for k in keys} for v in values] if keys else values
+
+
 def ensemble_spec(problem: Problem, values: list[dict[str, Any]], dx: float | None = None,
                   overrides: Sequence[str] = (), threads_per_run: int = 1):
     """The :class:`floodsph.sweep.SweepSpec` of the ensemble: the problem's case, its overrides then
