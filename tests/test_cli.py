@@ -104,10 +104,20 @@ def test_dumped_case_is_the_shipped_file_and_loads_to_the_same_config(tmp_path, 
     assert any(line.lstrip().startswith("#") for line in target.read_text(encoding="utf-8").splitlines())
     assert str(target) in out
     dumped, builtin = load_case_config(target), load_case_config(name)
-    if builtin.coupling is not None:  # a coupled case's network is written beside it, under its own name
-        assert Path(dumped.coupling.swmm).parent == target.parent.resolve()
+    shipped_dir, dumped_dir = shipped.parent.resolve(), target.parent.resolve()
+    if builtin.coupling is not None:  # a coupled case's network is written beside it, at its relative path
+        rel = Path(builtin.coupling.swmm).relative_to(shipped_dir)
+        assert Path(dumped.coupling.swmm) == dumped_dir / rel
         assert Path(dumped.coupling.swmm).read_bytes() == Path(builtin.coupling.swmm).read_bytes()
         dumped.coupling.swmm = builtin.coupling.swmm
+    for section in ("wall", "fluid"):  # and so are the data files of its walls and fluid blocks
+        for mine, theirs in zip(getattr(dumped, section), getattr(builtin, section)):
+            for field in ("file", "raster"):
+                if isinstance(getattr(theirs, field, None), str):
+                    rel = Path(getattr(theirs, field)).relative_to(shipped_dir)
+                    assert Path(getattr(mine, field)) == dumped_dir / rel
+                    assert (dumped_dir / rel).read_bytes() == Path(getattr(theirs, field)).read_bytes()
+                    setattr(mine, field, getattr(theirs, field))
     assert dumped == builtin
 
 

@@ -61,7 +61,7 @@ def test_every_builtin_case_loads_with_its_one_line_description_and_cited_source
         cfg = load_case_config(name)
         assert cfg.case.name == name and cfg.case.description == desc and cfg.case.source
         # channel-flow is a closed conduit without gravity (no hydrostatic gradient); three cases are 3D
-        d = 3 if name.endswith("-3d") or name in ("spheric-test2", "rubinato-manhole") else 2
+        d = 3 if name.endswith("-3d") or name in ("spheric-test2", "rubinato-manhole", "street-site") else 2
         expected = [0.0] * d if name == "channel-flow" else [0.0] * (d - 1) + [-9.81]
         assert cfg.dim == d and cfg.physics.gravity == expected
         assert resolve_case_source(name) == path

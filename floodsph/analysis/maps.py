@@ -13,8 +13,10 @@ from floodsph.output.maps import (
     MAPS_DIR,
     STATE_NAME,
     MapState,
+    building_summaries,
     map_file_names,
     sample_columns,
+    site_rings,
     summary_of,
     water_sampler,
 )
@@ -84,10 +86,15 @@ def rebuild_maps(run_dir: Path, png: bool = False, out_dir: Path | None = None, 
     note = (f"rebuilt from {len(times)} frames ({every}, t = {times[0]:.6g} to {times[-1]:.6g} s): coarser in time "
             f"than maps sampled during a run (maps.interval)")
     log(f"floodsph maps: {note}")
+    from floodsph.case.shapes import building_outlines
+
+    outlines = building_outlines(cfg)
     files = write_maps(run_dir, state, grid, site, float(spec.wet_depth), spec.debris_factor, cfg.case.name, note,
                        manifest=manifest if _inside(target, run_dir) else None, log=log, out_dir=target, png=png,
-                       source="frames")
+                       source="frames", outlines=site_rings(outlines, site))
     out = summary_of(state, grid, float(spec.wet_depth))
+    if outlines:
+        out["buildings"] = building_summaries(state, grid, float(spec.wet_depth), outlines, float(spec.surroundings))
     out.update({"source": "frames", "frames": len(times), "wet_depth_m": float(spec.wet_depth),
                 "debris_factor": spec.debris_factor, "crs": site.crs.to_string() if site.crs is not None else None,
                 "files": files})

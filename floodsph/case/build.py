@@ -202,11 +202,11 @@ def build_case(cfg: CaseConfig) -> Case:
     buffers = [buffer_positions(cfg, i) for i in range(len(cfg.open_boundary))]
     _check(cfg, fluid_shapes, wall_shapes, fluids, walls, buffers)
 
-    fluid_pos = np.concatenate(fluids)
-    # deepest column: from the bottom of the lowest particle's cell to the top of the highest one's
+    fluid_pos = np.concatenate(fluids) if fluids else np.zeros((0, dim))
+    # deepest column: from the bottom of the lowest particle's cell to the top of the highest one's (0: a dry case)
     spacing_z = [f.spacing()[-1] for f in fluid_shapes]
-    top = max(float(pos[:, -1].max()) + 0.5 * s for pos, s in zip(fluids, spacing_z) if len(pos))
-    bottom = min(float(pos[:, -1].min()) - 0.5 * s for pos, s in zip(fluids, spacing_z) if len(pos))
+    top = max((float(pos[:, -1].max()) + 0.5 * s for pos, s in zip(fluids, spacing_z) if len(pos)), default=0.0)
+    bottom = min((float(pos[:, -1].min()) - 0.5 * s for pos, s in zip(fluids, spacing_z) if len(pos)), default=0.0)
     depth_max = top - bottom
     gravity = tuple(float(c) for c in ph.gravity)
     g = math.sqrt(sum(c * c for c in gravity))
@@ -229,7 +229,7 @@ def build_case(cfg: CaseConfig) -> Case:
             rho_f.append(np.full(len(pos), ph.rho0))
             level_f.append(np.full(len(pos), -np.inf))
         vel_f.append(np.tile(np.asarray(f.velocity, float), (len(pos), 1)))
-    fluid_level = np.concatenate(level_f)
+    fluid_level = np.concatenate(level_f) if level_f else np.zeros(0)
 
     def hydrostatic_or_rho0(pos: np.ndarray, level: np.ndarray) -> np.ndarray:
         """Hydrostatic density below ``level`` (per point; NaN = no water), ρ0 elsewhere."""

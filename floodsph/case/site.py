@@ -29,6 +29,10 @@ class MapGrid:
         m = cfg.maps if cfg.maps is not None else Maps()
         lo, hi = m.window(cfg)
         cell = m.resolved_cell(cfg)
+        dem = dem_cells(cfg) if m.cell is None and cfg.dim == 3 else None
+        if dem is not None:  # on the DEM's grid: its cell, the window's corner moved onto a cell corner
+            x0, y0, cell = dem
+            lo = [c0 + math.floor((a - c0) / cell + 1e-6) * cell for a, c0 in zip(lo, (x0, y0))]
         shape = tuple(max(1, math.ceil((b - a) / cell - 1e-9)) for a, b in zip(lo, hi))
         return cls(tuple(float(a) for a in lo), float(cell), shape)
 
@@ -57,6 +61,19 @@ class MapGrid:
 
     def upper(self) -> tuple[float, ...]:
         return tuple(a + n * self.cell for a, n in zip(self.lower, self.shape))
+
+
+def dem_cells(cfg) -> tuple[float, float, float] | None:
+    """(x0, y0, cell) [m, case frame] of the DEM grid of the case's first terrain wall (WallShape.raster_cells),
+    None without one."""
+    from floodsph.case.shapes import WALL_SHAPES, wall_shape
+
+    for j, w in enumerate(cfg.wall):
+        if WALL_SHAPES[w.shape].terrain:
+            cells = wall_shape(cfg, j).raster_cells()
+            if cells is not None:
+                return cells
+    return None
 
 
 class SiteFrame:

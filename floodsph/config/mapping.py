@@ -62,14 +62,18 @@ class Maps(_Model):
     interval: float | None = Field(None, gt=0, description="Sampling interval of the maps in s (default: "
                                    "time.gauge_interval, else time.output_interval; > 0). Samples are taken as "
                                    "for the gauges (t = 0, then after the first step at or after each multiple).")
-    cell: float | None = Field(None, gt=0, description="Size of the square map cells in m (default 2·particles.dx; "
-                               "> 0). In 2D the spacing of the stations along x.")
+    cell: float | None = Field(None, gt=0, description="Size of the square map cells in m (> 0; default: the cells of "
+                               "the DEM of a [[wall]] shape = \"terrain\", the maps then on its grid, else "
+                               "2·particles.dx). In 2D the spacing of the stations along x.")
     wet_depth: float = Field(0.01, gt=0, description="Depth in m above a cell's initial depth that counts as the "
                              "water's arrival, and the depth below which a cell counts as dry (default 0.01, > 0).")
     debris_factor: str | float = Field(
         "urban", description='Debris factor DF of the hazard rating HR = d (v + 0.5) + DF: a land use of the Defra/EA '
         'FD2320 table ("urban", the default; "pasture", "woodland", "conservative"), DF by depth and speed, or a '
         "fixed number >= 0 (docs/METHOD.md, Flood maps).")
+    surroundings: float = Field(2.0, gt=0, description="Width in m of the strip around each building's outline "
+                                "(footprints, named blocks) over which summary.json reports its wetted area, maximum "
+                                "depth and worst hazard class (default 2, > 0; 3D).")
     min: list[float] | None = Field(None, min_length=1, max_length=2, description="Lower corner of the map window in "
                                     "the case frame, [x, y] in 3D, [x] in 2D, in m (default: the domain's).")
     max: list[float] | None = Field(None, min_length=1, max_length=2, description="Upper corner of the map window, "
@@ -89,7 +93,7 @@ class Maps(_Model):
         return next(v for v in (self.interval, cfg.time.gauge_interval, cfg.time.output_interval) if v is not None)
 
     def resolved_cell(self, cfg) -> float:
-        """The cell size [m]: ``cell``, else 2·particles.dx."""
+        """The cell size [m]: ``cell``, else 2·particles.dx (MapGrid.from_config puts maps on a terrain's DEM grid)."""
         return self.cell if self.cell is not None else 2.0 * cfg.particles.dx
 
     def window(self, cfg) -> tuple[list[float], list[float]]:

@@ -1263,7 +1263,8 @@ class CaseConfig(_Model):
     particles: Particles = Field(description="[particles] section (required).")
     physics: Physics = Field(default_factory=Physics, description="[physics] section (defaults apply).")
     time: Time = Field(description="[time] section (required).")
-    fluid: list[FluidBlock] = Field(min_length=1, description="[[fluid]] blocks (at least one).")
+    fluid: list[FluidBlock] = Field(default_factory=list, description="[[fluid]] blocks: the water at t = 0 (none: "
+                                    "a dry case whose water comes in through an inlet or a manhole).")
     wall: list[Wall] = Field(default_factory=list, description="[[wall]] entries (default none).")
     walls: Walls = Field(default_factory=Walls, description="[walls] section: the wall boundary condition "
                          "(defaults apply).")
@@ -1477,6 +1478,9 @@ def _problems(cfg: CaseConfig) -> list[tuple[str, str]]:
             why = "no gravity" if g == 0 else "no water depth"
             out.append(("physics.c0", f"the automatic sound speed is 0 ({why}, speed_max = 0 and no imposed "
                         "inflow): set c0 or speed_max"))
+    if not cfg.fluid and not any(o.kind != "outlet" for o in cfg.open_boundary):
+        out.append(("fluid", "required: a case with no water at t = 0 needs an inlet or a manhole [[open_boundary]] "
+                    "to bring some in"))
     out += _coupling_problems(cfg)
     out += _duplicate_names(cfg.gauge, "gauge")
     for k, gg in enumerate(cfg.gauge):

@@ -23,12 +23,12 @@ COLOUR_MAPS = {"max_depth_m": "Blues", "max_speed_ms": "viridis", "max_depth_vel
 
 def write_maps(run_dir: Path, state: MapState, grid: MapGrid, site: SiteFrame, wet_depth: float, land_use, case: str,
                note: str, manifest=None, log=print, out_dir: Path | None = None, png: bool = True,
-               source: str = "run") -> list[str]:
+               source: str = "run", outlines=()) -> list[str]:
     """Write the maps of ``state`` into ``out_dir`` (default ``run_dir/maps``); returns the paths written,
     relative to ``run_dir`` where they lie inside it. ``note`` says how the maxima were sampled and ``source``
     whether during the run ("run") or from its frames ("frames"); both go into the GeoTIFF tags
-    (``floodsph_sampling``, ``floodsph_source``) and the CSV comment. A PNG that fails is a warning through
-    ``log``, never an error."""
+    (``floodsph_sampling``, ``floodsph_source``) and the CSV comment; ``outlines``: the buildings' rings in site
+    coordinates [m], drawn on the PNGs. A PNG that fails is a warning through ``log``, never an error."""
     run_dir = Path(run_dir)
     out_dir = Path(out_dir) if out_dir is not None else run_dir / MAPS_DIR
     values = state.maps(wet_depth)
@@ -53,7 +53,8 @@ def write_maps(run_dir: Path, state: MapState, grid: MapGrid, site: SiteFrame, w
         if png:
             fig = out_dir / f"{stem}.png"
             _try(log, written, manifest, fig, lambda fig=fig, stem=stem, label=label, unit=unit: plot_map(
-                fig, values[stem], grid, site, f"{label} [{unit}]", f"{case}: {label}", note, COLOUR_MAPS[stem]))
+                fig, values[stem], grid, site, f"{label} [{unit}]", f"{case}: {label}", note, COLOUR_MAPS[stem],
+                outlines=outlines))
     tif = out_dir / f"{HAZARD_CLASS_STEM}.tif"
     classes = "; ".join(f"{c} {name} ({words})" for c, name, words in HAZARD_CLASSES)
     with recorded(manifest, tif):
@@ -65,7 +66,7 @@ def write_maps(run_dir: Path, state: MapState, grid: MapGrid, site: SiteFrame, w
         fig = out_dir / f"{HAZARD_CLASS_STEM}.png"
         _try(log, written, manifest, fig, lambda: plot_map(fig, values[HAZARD_CLASS_STEM], grid, site, "hazard class",
                                                            f"{case}: hazard to people (FD2320)", note, None,
-                                                           classes=True))
+                                                           classes=True, outlines=outlines))
     return [_rel(p, run_dir) for p in written]
 
 
@@ -125,8 +126,7 @@ def draw_scale_bar(ax, extent) -> None:
 
 
 def draw_outlines(ax, outlines) -> None:
-    """Hook for building outlines (sequences of (x, y) vertices in site coordinates [m]), drawn over the map;
-    none yet (they come with terrain and buildings)."""
+    """Building outlines (rings of (x, y) vertices in site coordinates [m]), drawn over the map."""
     for ring in outlines or ():
         xy = np.asarray(ring, float)
         ax.plot(xy[:, 0], xy[:, 1], color="k", lw=0.6)

@@ -132,6 +132,34 @@ def summary_of(state: MapState, grid: MapGrid, wet_depth: float) -> dict:
             "from_s": state.t_first_s, "to_s": state.t_last_s}
 
 
+def building_summaries(state: MapState, grid: MapGrid, wet_depth: float, outlines, surroundings: float) -> dict:
+    """The "buildings" entry of the maps' summary: for each (name, outline polygon [m, case frame]) of
+    ``outlines``, over the map cells whose centres lie in the strip of width ``surroundings`` [m] around the
+    outline (outside it): the wetted area [m²], the largest depth [m] and the worst hazard class reached there."""
+    import shapely
+
+    centres = grid.centres()
+    wet = state.ever_wet(wet_depth)
+    out = {}
+    for name, polygon in outlines:
+        strip = polygon.buffer(surroundings).difference(polygon)
+        near = shapely.contains_xy(strip, centres[:, 0], centres[:, 1]) & wet
+        worst = int(hazard_class(np.where(near, state.max_hr, np.nan)).max(initial=0))
+        out[name] = {"wetted_area_m2": float(near.sum()) * grid.cell_area,
+                     "depth_max_m": float(state.max_depth[near].max(initial=0.0)),
+                     "hazard_class_max": hazard_class_name(worst), "surroundings_m": float(surroundings)}
+    return out
+
+
+def site_rings(outlines, site: SiteFrame) -> list[np.ndarray]:
+    """The exterior and interior rings of the ``outlines`` polygons in site coordinates [m], for the PNGs."""
+    rings = []
+    for _, polygon in outlines:
+        for ring in [polygon.exterior, *polygon.interiors]:
+            rings.append(site.to_site(np.asarray(ring.coords, float)[:, :2]))
+    return rings
+
+
 def water_sampler(case_or_cfg, grid: MapGrid, h: float, dx: float) -> ColumnSampler:
     """The column sampler of the map cell centres, on the gauges' lattice (2h below the domain to its top, dx/4)."""
     cfg = getattr(case_or_cfg, "config", case_or_cfg)
@@ -170,6 +198,10 @@ class MapRecorder:
         self.site = SiteFrame.from_config(cfg)
         c = case.constants
         self.sampler = water_sampler(cfg, self.grid, c.h, c.dx)
+        from floodsph.case.shapes import building_outlines  # the buildings the maps draw and summarise around
+
+        self.outlines = building_outlines(cfg)
+        self.surroundings = float(self.spec.surroundings)
         self.case_name = cfg.case.name
         self.sample_time_s = 0.0  #: wall time of this run's samples [s]
         self.samples_here = 0
@@ -238,6 +270,9 @@ class MapRecorder:
     def summary(self) -> dict:
         """The "maps" entry of summary.json."""
         out = summary_of(self.state, self.grid, self.wet_depth)
+        if self.outlines:
+            out["buildings"] = building_summaries(self.state, self.grid, self.wet_depth, self.outlines,
+                                                  self.surroundings)
         out.update({"interval_s": self.interval, "wet_depth_m": self.wet_depth, "debris_factor": self.land_use,
                     "source": "run", "crs": self.site.crs.to_string() if self.site.crs is not None else None,
                     "sample_time_s": self.sample_time_s, "sample_mean_s": self.sample_time_s / max(self.samples_here, 1),
@@ -257,7 +292,8 @@ class MapRecorder:
                 f"t = {self.state.t_first_s:.6g} to {self.state.t_last_s:.6g} s)")
         try:
             self.files = write_maps(self.run_dir, self.state, self.grid, self.site, self.wet_depth, self.land_use,
-                                    self.case_name, note, manifest=self.manifest, log=self.log)
+                                    self.case_name, note, manifest=self.manifest, log=self.log,
+                                    outlines=site_rings(self.outlines, self.site))
         except OSError as exc:
             self.error = f"cannot write the maps: {exc.strerror or exc}"
             self.log(f"  warning: {self.error}")

@@ -178,6 +178,11 @@ class WallShape(ABC):
         tank's floor) — NaN where it has none (default: none anywhere)."""
         return np.full(len(xy), np.nan)
 
+    def raster_cells(self) -> tuple[float, float, float] | None:
+        """(x0, y0, cell) [m, case frame]: a cell corner and the square cell of the raster this wall was read from
+        (a DEM), so that maps can lie on its grid; None for other walls (default)."""
+        return None
+
     def outlines(self) -> list[tuple[str, Any]]:
         """(name, shapely Polygon of its footprint in the case frame's x–y [m]) of each building this wall
         is (a footprint file's prisms, a named block): what the maps draw and summarise around. Default none."""

@@ -463,14 +463,21 @@ class FootprintsWall(WallShape):
         return [float(x0), float(y0), float(base.min())], [float(x1), float(y1), float(top.max())]
 
     def budget_counts(self, walls: Sequence[WallShape]) -> tuple[float, ...]:
-        """Σ over the prisms of [ring area × (top − base) + core area × layers·dx] / dx³: the ring is the outline's
-        area within layers·dx of its rings (area − area of polygon.buffer(−layers·dx)), its whole height; the
-        core, the rest, under the roof."""
-        dx, band = self.lattice.dx, self.band
+        """Σ over the prisms of [ring area × (top − bottom) + core area × layers·dx] / dx³: the ring is the outline's
+        area within layers·dx of its rings (area − area of polygon.buffer(−layers·dx)), from its bottom (its base,
+        or on a terrain the mean ground along its outline: below it the terrain's particles stand, and the builder
+        keeps one of two walls' particles where they meet) to its roof; the core, the rest, under the roof."""
+        dx, band, ground = self.lattice.dx, self.band, self.lattice.ground
         count = 0.0
         for p in self.prisms:
             core = p.polygon.buffer(-band).area
-            count += ((p.polygon.area - core) * (p.top - p.base) + core * band) / dx**3
+            bottom = p.base
+            if ground is not None:  # under the ground the terrain's layers are there: where walls meet, one is kept
+                import shapely
+
+                z = ground(shapely.get_coordinates(shapely.segmentize(p.polygon.exterior, dx)))
+                bottom = max(p.base, float(np.nanmean(z)))
+            count += ((p.polygon.area - core) * (p.top - bottom) + core * band) / dx**3
         return (count,)
 
     def outlines(self) -> list[tuple[str, object]]:

@@ -258,3 +258,12 @@ class TerrainWall(ColumnWall):
 
     def surface(self) -> ElevationGrid:
         return self._grid
+
+    def raster_cells(self) -> tuple[float, float, float] | None:
+        """The DEM's grid in the case frame: the corner of its first cell and its cell (None if not square)."""
+        g = self._grid
+        cx, cy = float(g.x[1] - g.x[0]), float(g.y[1] - g.y[0])
+        if abs(cx - cy) > 1e-6 * max(cx, cy):  # the site shift leaves ~1e-10 m of rounding
+            return None
+        # to the nanometre: the centres come from coordinates of ~1e5–1e6 m less the site origin
+        return round(float(g.x[0]) - 0.5 * cx, 9), round(float(g.y[0]) - 0.5 * cy, 9), round(cx, 9)
