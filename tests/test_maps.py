@@ -279,3 +279,32 @@ def test_dam_break_arrival_times_follow_the_particle_front():
         assert earlier - 1e-12 <= ta <= later + interval + 1e-12, (xi, ta, earlier, later)
         checked += 1
     assert checked >= 10
+
+
+def test_a_building_summary_covers_the_wet_cells_of_the_strip_around_its_outline_only():
+    """A 10 × 10 grid of 1 m cells, a building on cells [3, 5) × [3, 5), water 0.2 m deep at 1 m/s on every cell
+    with x < 4 m and 0.8 m deep on the building's own cells (which lie inside it, not around it): the 1 m strip
+    around the outline holds 12 cells, 6 of them wet; none of the building's own cells counts."""
+    import shapely
+
+    from floodsph.output.maps import MapState, building_summaries
+
+    grid = MapGrid(lower=(0.0, 0.0), cell=1.0, shape=(10, 10))
+    state = MapState(grid.size)
+    x, y = grid.centres().T
+    inside = (x > 3) & (x < 5) & (y > 3) & (y < 5)
+    depth = np.where(x < 4.0, 0.2, 0.0)
+    depth[inside] = 0.8
+    state.update(1.0, depth, np.where(depth > 0, 1.0, 0.0), 0.01, "urban")
+    (name, summary), = building_summaries(state, grid, 0.01, [("b/1", shapely.box(3.0, 3.0, 5.0, 5.0))], 1.0).items()
+    assert name == "b/1"
+    assert summary["wetted_area_m2"] == 6.0  # the strip's cells with x < 4: x = 2.5 (4 cells) and 3.5 (2 cells)
+    assert summary["depth_max_m"] == pytest.approx(0.2)
+    hr = 0.2 * (1.0 + 0.5) + float(debris_factor(0.2, 1.0, "urban"))
+    assert summary["hazard_class_max"] == hazard_class_name_of(hr)
+
+
+def hazard_class_name_of(hr: float) -> str:
+    from floodsph.output.hazard import hazard_class_name
+
+    return hazard_class_name(int(hazard_class(np.array([hr]))[0]))

@@ -3,7 +3,7 @@
 The street is synthetic but laid out as a UK residential street is (Manual for Streets; DMRB CD 526 for the
 camber): a 4 m carriageway falling 1 % along its length (east), cambered 2 % from its crown to the gutters, with
 0.10 m kerbs up to 1.5 m pavements that fall 2 % toward the road, and terraced building fronts along both sides,
-the southern row broken by a 2 m alley. British National Grid (EPSG:27700); the case frame's origin is at
+the southern row broken by a 2 m alley behind a dropped kerb, falling 2 % away from the road. British National Grid (EPSG:27700); the case frame's origin is at
 E 530000, N 180000, Z 10 m.
 
     python tools/make_street_site.py floodsph/cases/street-site
@@ -32,6 +32,10 @@ CARRIAGEWAY = (3.0, 7.0)  #: y of the two kerb lines [m]
 CROWN_Z = 0.30  #: crown height at x = 0 above the origin [m]
 
 
+ALLEY = (11.0, 13.0)  #: x of the alley's two sides [m], between the southern buildings S2 and S3
+ALLEY_FALL = 0.02  #: the alley falls away from the road, over a dropped kerb (a vehicle crossover)
+
+
 def elevation(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     """Ground height above the origin's Z [m] at case-frame points (x, y) [m]."""
     lo, hi = CARRIAGEWAY
@@ -40,7 +44,9 @@ def elevation(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     z_gutter = z_crown - CAMBER * (0.5 * (hi - lo))
     z = z_crown - CAMBER * np.abs(y - crown_y)
     behind = np.where(y < lo, lo - y, np.where(y > hi, y - hi, 0.0))
-    return np.where(behind > 0.0, z_gutter + KERB + PAVEMENT_FALL * behind, z)
+    z = np.where(behind > 0.0, z_gutter + KERB + PAVEMENT_FALL * behind, z)
+    alley = (x > ALLEY[0]) & (x < ALLEY[1]) & (y < lo)  # the kerb dropped to the gutter, falling away south
+    return np.where(alley, z_gutter - ALLEY_FALL * (lo - y), z)
 
 
 #: building fronts (x0, x1, y0, y1) [m], case frame, with their heights above the ground [m] and ids

@@ -42,6 +42,9 @@ from floodsph.physics.zones import (
 CAPACITY_HEADROOM = 0.25
 #: a wall particle closer than this × dx to one of an earlier wall is left out (3D joints)
 JOIN_DISTANCE = 0.6
+#: where a wall meets a terrain, a terrain particle this close (× dx) to one of the other wall's is a double and
+#: is left out (the terrain is off the lattice vertically, so farther pairs are both needed)
+DOUBLE_DISTANCE = 0.25
 
 
 @dataclass
@@ -239,10 +242,24 @@ def build_case(cfg: CaseConfig) -> Case:
         return rho
 
     # where two walls meet (a shaft under a plate, a box's sides on it) the later one leaves out what an
-    # earlier one already fills: no doubled particles (closer than JOIN_DISTANCE·dx)
+    # earlier one already fills: no doubled particles (closer than JOIN_DISTANCE·dx); where one of them is a
+    # terrain (off the lattice vertically by any fraction of dx) the terrain yields, whichever comes first:
+    # it leaves out its particles whose whole cell lies in the other wall's solid (the point ½dx up still
+    # inside) and those that nearly double one of the other's (DOUBLE_DISTANCE·dx), so that a building owns
+    # its walls down through the ground (their load is its own) and no slot opens at its foot
+    up = np.zeros(dim)
+    up[-1] = 0.5 * dx
     for j in range(1, len(walls)):
-        if wall_shapes[j].joins_by_distance or any(w.joins_by_distance for w in wall_shapes[:j]):
-            walls[j] = walls[j][geo.drop_near(walls[j], np.concatenate(walls[:j]), JOIN_DISTANCE * dx)]
+        rest = []
+        for k in range(j):
+            if not (wall_shapes[j].terrain or wall_shapes[k].terrain):
+                rest.append(k)
+                continue
+            soft, hard = (k, j) if wall_shapes[k].terrain and not wall_shapes[j].terrain else (j, k)
+            walls[soft] = walls[soft][~wall_shapes[hard].solid_mask(walls[soft] + up)]
+            walls[soft] = walls[soft][geo.drop_near(walls[soft], walls[hard], DOUBLE_DISTANCE * dx)]
+        if rest and (wall_shapes[j].joins_by_distance or any(wall_shapes[k].joins_by_distance for k in rest)):
+            walls[j] = walls[j][geo.drop_near(walls[j], np.concatenate([walls[k] for k in rest]), JOIN_DISTANCE * dx)]
     wall_pos = np.concatenate(walls) if walls else np.zeros((0, dim))
     wall_keep = geo.unique_points(wall_pos, dx)
     wall_pos = wall_pos[wall_keep]
