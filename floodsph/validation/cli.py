@@ -120,6 +120,18 @@ def member_cost(costs: list[dict]) -> dict:
     return out
 
 
+def _problems_and_folder(names, out, score_only) -> tuple[list[str], Path]:
+    """The problems to run (all by default; an unknown name is a KeyError naming the known ones) and the
+    report's folder: ``out``, else ``score_only``, else DEFAULT_OUT."""
+    names = list(names) if names else list(PROBLEMS)
+    unknown = [nm for nm in names if nm not in PROBLEMS]
+    if unknown:
+        raise KeyError(f"unknown validation problem(s): {', '.join(unknown)}; known: {', '.join(PROBLEMS)}")
+    if out is None:
+        out = Path(score_only) if score_only is not None else DEFAULT_OUT
+    return names, Path(out)
+
+
 def validate(names=None, out: Path | None = None, dx: float | None = None, json_path: Path | None = None,
              score_only: Path | None = None, overrides=(), progress: bool = True, n: int = N_STATIONS,
              figures: bool = True, log=print, ensemble: int | None = None, perturb=(), workers: int | None = None,
@@ -147,13 +159,7 @@ def validate(names=None, out: Path | None = None, dx: float | None = None, json_
         raise EnsembleError("--workers, --threads-per-run and --scheduler run the members of an ensemble: "
                             "give --ensemble N")
 
-    names = list(names) if names else list(PROBLEMS)
-    unknown = [nm for nm in names if nm not in PROBLEMS]
-    if unknown:
-        raise KeyError(f"unknown validation problem(s): {', '.join(unknown)}; known: {', '.join(PROBLEMS)}")
-    if out is None:
-        out = Path(score_only) if score_only is not None else DEFAULT_OUT
-    out = Path(out)
+    names, out = _problems_and_folder(names, out, score_only)
     results: list = []
     for name in names:
         problem = PROBLEMS[name]
@@ -219,13 +225,7 @@ def _validate_ensemble(names, out, dx, json_path, score_only, overrides, progres
     from floodsph.validation.results import ProblemResult
 
     n_members, perturb_values = parse_perturb(list(perturb), ensemble)
-    names = list(names) if names else list(PROBLEMS)
-    unknown = [nm for nm in names if nm not in PROBLEMS]
-    if unknown:
-        raise KeyError(f"unknown validation problem(s): {', '.join(unknown)}; known: {', '.join(PROBLEMS)}")
-    if out is None:
-        out = Path(score_only) if score_only is not None else DEFAULT_OUT
-    out = Path(out)
+    names, out = _problems_and_folder(names, out, score_only)
     plans = {}
     for name in names:  # every problem's members and folder checked before anything runs
         problem = PROBLEMS[name]
