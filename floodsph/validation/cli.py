@@ -132,6 +132,17 @@ def _problems_and_folder(names, out, score_only) -> tuple[list[str], Path]:
     return names, Path(out)
 
 
+def _skipped(name: str, log):
+    """The "skipped" result of problem ``name`` if it cannot run here (logged), else None."""
+    from floodsph.validation.results import ProblemResult
+
+    problem = PROBLEMS[name]
+    if not problem.skip_reason:
+        return None
+    log(f"validate: {name}: skipped ({problem.skip_reason})")
+    return ProblemResult(name=name, title=problem.title, status="skipped", message=problem.skip_reason)
+
+
 def validate(names=None, out: Path | None = None, dx: float | None = None, json_path: Path | None = None,
              score_only: Path | None = None, overrides=(), progress: bool = True, n: int = N_STATIONS,
              figures: bool = True, log=print, ensemble: int | None = None, perturb=(), workers: int | None = None,
@@ -148,7 +159,6 @@ def validate(names=None, out: Path | None = None, dx: float | None = None, json_
     ``threads_per_run``, ``scheduler``), members finished before are read, and each problem is judged
     on the members' median (:mod:`floodsph.validation.ensemble`). Raises EnsembleError for bad
     ensemble flags or folders, before anything runs."""
-    from floodsph.validation.results import ProblemResult
 
     if ensemble is not None or perturb:
         return _validate_ensemble(names, out, dx, json_path, score_only, overrides, progress, n, figures, log,
@@ -163,9 +173,8 @@ def validate(names=None, out: Path | None = None, dx: float | None = None, json_
     results: list = []
     for name in names:
         problem = PROBLEMS[name]
-        if problem.skip_reason:
-            results.append(ProblemResult(name=name, title=problem.title, status="skipped", message=problem.skip_reason))
-            log(f"validate: {name}: skipped ({problem.skip_reason})")
+        if (skipped := _skipped(name, log)) is not None:
+            results.append(skipped)
             continue
         if score_only is not None:
             run_dir, status, message = Path(score_only) / name, "ok", ""
@@ -222,7 +231,6 @@ def _validate_ensemble(names, out, dx, json_path, score_only, overrides, progres
         run_ensemble,
         score_ensemble,
     )
-    from floodsph.validation.results import ProblemResult
 
     n_members, perturb_values = parse_perturb(list(perturb), ensemble)
     names, out = _problems_and_folder(names, out, score_only)
@@ -238,9 +246,8 @@ def _validate_ensemble(names, out, dx, json_path, score_only, overrides, progres
     results: list = []
     for name in names:
         problem = PROBLEMS[name]
-        if problem.skip_reason:
-            results.append(ProblemResult(name=name, title=problem.title, status="skipped", message=problem.skip_reason))
-            log(f"validate: {name}: skipped ({problem.skip_reason})")
+        if (skipped := _skipped(name, log)) is not None:
+            results.append(skipped)
             continue
         values = plans[name]
         folder, statuses = (Path(score_only) if score_only is not None else out) / name, {}
