@@ -2,7 +2,10 @@
 building from a mesh (shape = "mesh"); the targets are a largest speed under 1 % of √(g H) after 1 s and the
 water's horizontal load on the building's wetted face equal to ½ ρ g H² B within 3 %.
 
-    python benchmarks/pool_force.py OUT [--dx 0.02] [--t-end 1.0]
+    python benchmarks/pool_force.py OUT [--dx 0.02] [--t-end 1.0] [--flat]
+
+``--flat``: the same pool and building on a flat tank floor, the building a lattice-aligned block (no DEM, no
+mesh): what the method gives on the simplest geometry.
 
 Runs the case in OUT/run (a folder that exists is read, not run again) and prints the largest fluid speed at
 each frame against √(g H), and the mean horizontal force over successive quarters of a second against
@@ -99,19 +102,69 @@ walls = ["house"]
 """
 
 
+FLAT = """[case]
+name = "pool-flat"
+
+[domain]
+min = [-0.1, -0.1, -0.2]
+max = [0.7, 0.5, 0.4]
+
+[particles]
+dx = {dx}
+
+[physics]
+alpha = 0.1
+
+[time]
+t_end = {t_end}
+output_interval = 0.25
+gauge_interval = 0.01
+
+[output]
+vtk = false
+
+[[fluid]]
+shape = "level"
+level = {level!r}
+min = [0.0, 0.0]
+max = [0.6, 0.4]
+
+[[wall]]
+name = "tank"
+shape = "box"
+min = [0.0, 0.0, 0.0]
+max = [0.6, 0.4, 0.3]
+
+[[wall]]
+name = "house"
+shape = "block"
+min = [{face_x!r}, {y0!r}, 0.0]
+max = [0.6, {y1!r}, 0.3]
+
+[[force]]
+name = "house"
+walls = ["house"]
+"""
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("out", type=Path)
     ap.add_argument("--dx", type=float, default=0.02)
     ap.add_argument("--t-end", type=float, default=1.0)
+    ap.add_argument("--flat", action="store_true", help="a flat tank floor and a block building (no DEM, no mesh)")
     args = ap.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
     run_dir = args.out / "run"
     if not run_dir.exists():
-        write_site(args.out)
-        (args.out / "pool.toml").write_text(CASE.format(dx=args.dx, t_end=args.t_end, level=LEVEL))
+        if args.flat:
+            (args.out / "pool.toml").write_text(FLAT.format(dx=args.dx, t_end=args.t_end, level=LEVEL - float(ground(
+                FACE_X)), face_x=FACE_X, y0=FACE_Y[0], y1=FACE_Y[1]))
+        else:
+            write_site(args.out)
+            (args.out / "pool.toml").write_text(CASE.format(dx=args.dx, t_end=args.t_end, level=LEVEL))
         run_case(args.out / "pool.toml", out=run_dir, progress=False, log=lambda m: None)
-    depth = LEVEL - float(ground(FACE_X))
+    depth = LEVEL - float(ground(FACE_X))  # 0.1 m at the face, on the slope and on the flat floor alike
     print(f"dx = {args.dx:g} m, H = {depth:g} m at the face, sqrt(g H) = {math.sqrt(G * depth):.4f} m/s")
     for frame in sorted((run_dir / "frames").glob("frame_*.h5")):
         f = read_frame(frame)
