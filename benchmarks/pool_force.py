@@ -51,8 +51,9 @@ def write_site(tmp_path) -> None:
     box.export(tmp_path / "house.stl")
 
 
-CASE = """[case]
-name = "pool"
+#: the pool and its tank's settings, shared by the two set-ups below
+HEAD = """[case]
+name = "{name}"
 
 [domain]
 min = [-0.1, -0.1, -0.2]
@@ -77,7 +78,17 @@ shape = "level"
 level = {level!r}
 min = [0.0, 0.0]
 max = [0.6, 0.4]
+"""
 
+#: the load recorded on the building, in both set-ups
+FORCE = """
+[[force]]
+name = "house"
+walls = ["house"]
+"""
+
+#: the DEM rising along x, the tank's floorless sides standing in it, the building a mesh
+SLOPED_WALLS = """
 [[wall]]
 name = "ground"
 shape = "terrain"
@@ -95,40 +106,10 @@ floor = false
 name = "house"
 shape = "mesh"
 file = "house.stl"
-
-[[force]]
-name = "house"
-walls = ["house"]
 """
 
-
-FLAT = """[case]
-name = "pool-flat"
-
-[domain]
-min = [-0.1, -0.1, -0.2]
-max = [0.7, 0.5, 0.4]
-
-[particles]
-dx = {dx}
-
-[physics]
-alpha = 0.1
-
-[time]
-t_end = {t_end}
-output_interval = 0.25
-gauge_interval = 0.01
-
-[output]
-vtk = false
-
-[[fluid]]
-shape = "level"
-level = {level!r}
-min = [0.0, 0.0]
-max = [0.6, 0.4]
-
+#: a flat tank floor, the building a lattice-aligned block
+FLAT_WALLS = f"""
 [[wall]]
 name = "tank"
 shape = "box"
@@ -138,12 +119,8 @@ max = [0.6, 0.4, 0.3]
 [[wall]]
 name = "house"
 shape = "block"
-min = [{face_x!r}, {y0!r}, 0.0]
-max = [0.6, {y1!r}, 0.3]
-
-[[force]]
-name = "house"
-walls = ["house"]
+min = [{FACE_X!r}, {FACE_Y[0]!r}, 0.0]
+max = [0.6, {FACE_Y[1]!r}, 0.3]
 """
 
 
@@ -157,12 +134,13 @@ def main() -> None:
     args.out.mkdir(parents=True, exist_ok=True)
     run_dir = args.out / "run"
     if not run_dir.exists():
-        if args.flat:
-            (args.out / "pool.toml").write_text(FLAT.format(dx=args.dx, t_end=args.t_end, level=LEVEL - float(ground(
-                FACE_X)), face_x=FACE_X, y0=FACE_Y[0], y1=FACE_Y[1]))
+        if args.flat:  # the same 0.1 m at the face, over a floor at z = 0
+            head = HEAD.format(name="pool-flat", dx=args.dx, t_end=args.t_end, level=LEVEL - float(ground(FACE_X)))
+            (args.out / "pool.toml").write_text(head + FLAT_WALLS + FORCE)
         else:
             write_site(args.out)
-            (args.out / "pool.toml").write_text(CASE.format(dx=args.dx, t_end=args.t_end, level=LEVEL))
+            head = HEAD.format(name="pool", dx=args.dx, t_end=args.t_end, level=LEVEL)
+            (args.out / "pool.toml").write_text(head + SLOPED_WALLS + FORCE)
         run_case(args.out / "pool.toml", out=run_dir, progress=False, log=lambda m: None)
     depth = LEVEL - float(ground(FACE_X))  # 0.1 m at the face, on the slope and on the flat floor alike
     print(f"dx = {args.dx:g} m, H = {depth:g} m at the face, sqrt(g H) = {math.sqrt(G * depth):.4f} m/s")
