@@ -331,3 +331,21 @@ def test_odd_set_overrides_are_case_errors_naming_the_override(base, override):
 
 def test_a_set_path_through_a_missing_key_is_reported_on_that_field(base):
     assert "physics.alpha: expected a number, got a table" in error_of(base, overrides=["physics.alpha.x.y=2"])
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="no named pipes on this platform")
+def test_a_fifo_given_as_a_data_file_is_refused_naming_its_field_without_reading_it(tmp_path):
+    """A wall's data file that is a named pipe would block the shape that reads it while the case is validated:
+    refused before validation, naming wall[0].file. In a child process with a time limit, as the case file's."""
+    os.mkfifo(tmp_path / "dem.tif")
+    (tmp_path / "case.toml").write_text(
+        '[case]\nname = "fifo"\n[domain]\nmin = [0.0, 0.0, -0.4]\nmax = [1.0, 1.0, 0.6]\n[particles]\ndx = 0.05\n'
+        '[time]\nt_end = 0.01\noutput_interval = 0.01\n'
+        '[[fluid]]\nshape = "box"\nmin = [0.1, 0.1, 0.1]\nmax = [0.5, 0.5, 0.3]\n'
+        '[[wall]]\nshape = "terrain"\nfile = "dem.tif"\n')
+    code = ("import sys\nfrom floodsph.config.errors import CaseConfigError\nfrom floodsph.config.load import "
+            "load_case_config\ntry:\n    load_case_config(sys.argv[1])\nexcept CaseConfigError as e:\n"
+            "    print(e)\n")
+    done = subprocess.run([sys.executable, "-c", code, str(tmp_path / "case.toml")], capture_output=True, text=True,
+                          timeout=60)
+    assert "wall[0].file" in done.stdout and "is not a regular file" in done.stdout, done.stdout + done.stderr

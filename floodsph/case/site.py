@@ -240,10 +240,8 @@ def place_openings_at_nodes(data: dict, case_dir, validate) -> dict:
             w["openings"] = [o for o in w["openings"] if not (isinstance(o, dict) and o.get("boundary") in names)]
     cfg = validate(ground_case)
     from floodsph.case.shapes import case_lattice
-    from floodsph.config.load import resolve_data_files
 
-    resolve_data_files(cfg, Path(case_dir))
-    ground = case_lattice(cfg).ground
+    ground = case_lattice(cfg).ground  # the data files are absolute already (load.absolute_data_files)
     for i, p in xy.items():
         z = float(ground(p[None, :])[0]) if ground is not None else math.nan
         if not math.isfinite(z):

@@ -267,7 +267,6 @@ def load_case_config(
     except CaseConfigError as exc:
         raise exc.with_source(str(path)) from None
     cfg = validate_config(data, source=str(path))
-    resolve_data_files(cfg, path.parent, source=str(path))
     if cfg.coupling is not None:  # the network file is relative to the case file
         network = Path(cfg.coupling.swmm).expanduser()
         network = network if network.is_absolute() else path.parent / network
@@ -283,24 +282,12 @@ def load_case_config(
 DATA_FILE_FIELDS = ("file", "raster")
 
 
-def data_files(cfg: CaseConfig) -> list[tuple[str, str]]:
-    """(field path, file) of every data file the [[wall]] and [[fluid]] entries of ``cfg`` name."""
-    out = []
-    for section in ("wall", "fluid"):
-        for j, entry in enumerate(getattr(cfg, section)):
-            for name in DATA_FILE_FIELDS:
-                value = getattr(entry, name, None)
-                if isinstance(value, str):
-                    out.append((f"{section}[{j}].{name}", value))
-    return out
-
-
 def absolute_data_files(data: dict[str, Any], base: Path) -> None:
     """Make the data files (:data:`DATA_FILE_FIELDS`) of the parsed [[wall]] and [[fluid]] tables ``data``
     absolute, relative to ``base`` (the case file's folder), before validation: a shape whose validation reads
     its file (a mesh's bounds, case/shapes/mesh.py) finds it wherever floodsph runs from. Anything that is not
-    a table or a string is left to the validation to report; a file that is not there is a CaseConfigError
-    naming its field."""
+    a table or a string is left to the validation to report; a file that is not there, or is not a regular file
+    (a FIFO would block the shape that reads it), is a CaseConfigError naming its field."""
     problems = []
     for section in ("wall", "fluid"):
         entries = data.get(section)
@@ -310,30 +297,14 @@ def absolute_data_files(data: dict[str, Any], base: Path) -> None:
                 if isinstance(value, str) and value:
                     f = Path(value).expanduser()
                     f = f if f.is_absolute() else base / f
-                    entry[name] = str(f)
-                    if not f.exists():
+                    if not f.is_file():
                         problems.append((f"{section}[{j}].{name}", f"data file {str(f)!r} not found (the path is "
-                                         "relative to the case file)"))
+                                         "relative to the case file)" if not f.exists()
+                                         else f"{str(f)!r} is not a regular file"))
+                        continue
+                    entry[name] = str(f.resolve())
     if problems:
         raise CaseConfigError(problems)
-
-
-def resolve_data_files(cfg: CaseConfig, base: Path, source: str | None = None) -> None:
-    """Make every data file of ``cfg`` (:data:`DATA_FILE_FIELDS`) absolute, relative to ``base`` (the case
-    file's folder); a missing or non-regular file is a CaseConfigError naming its field."""
-    problems = []
-    for where, value in data_files(cfg):
-        f = Path(value).expanduser()
-        f = f if f.is_absolute() else base / f
-        if not f.is_file():
-            problems.append((where, f"data file {str(f)!r} not found (the path is relative to the case file)"
-                             if not f.exists() else f"{str(f)!r} is not a regular file"))
-            continue
-        section, rest = where.split("[", 1)
-        entry = getattr(cfg, section)[int(rest.split("]", 1)[0])]
-        setattr(entry, where.rsplit(".", 1)[1], str(f.resolve()))
-    if problems:
-        raise CaseConfigError(problems, source=source)
 
 
 def _toml_value(v: Any) -> str:
