@@ -72,11 +72,7 @@ def ground_lattice(cfg: CaseConfig) -> Lattice:
     if not terrains:
         return plain
 
-    def ground(xy: np.ndarray) -> np.ndarray:
-        z = np.stack([t.bed_height(np.asarray(xy, float)) for t in terrains])
-        return np.where(np.isnan(z).all(axis=0), np.nan, np.nanmax(np.where(np.isnan(z), -np.inf, z), axis=0))
-
-    return Lattice.of(cfg, ground)
+    return Lattice.of(cfg, lambda xy: highest_bed_below(terrains, xy, np.inf))
 
 
 def fluid_shape(cfg: CaseConfig, i: int, lattice: Lattice | None = None) -> FluidShape:
